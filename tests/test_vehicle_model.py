@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mu_can.simulation.tyre import MagicFormulaTyre, rig_force_curves
 from mu_can.vehicle.kernels import (
     U_FZ,
     U_ROAD_WHEEL_ANGLE,
@@ -36,6 +38,7 @@ from mu_can.vehicle.parameters import (
 from tests.oracles import vehicle_model as oracle
 
 VEHICLE = VehicleParameters()
+BENCH_TYRE = MagicFormulaTyre()
 TYRE = TyreParameters()
 P = pack_parameters(VEHICLE, TYRE)
 CX = TYRE.longitudinal_stiffness_per_load
@@ -75,6 +78,15 @@ def test_left_turn_moves_load_to_outer_right_wheels():
     assert fz[FR] - fz[FL] == pytest.approx(
         2 * transfer * VEHICLE.cg_to_rear_axle_m / VEHICLE.wheelbase_m
     )
+
+
+def test_roll_stiffness_share_splits_lateral_transfer():
+    car = VehicleParameters(roll_stiffness_share_front=0.6)
+    fz = vertical_loads(pack_parameters(car, TYRE), 0.0, 5.0)
+    transfer = car.mass_kg * 5.0 * car.cg_height_m
+    assert fz[FR] - fz[FL] == pytest.approx(2 * 0.6 * transfer / car.track_front_m)
+    assert fz[RR] - fz[RL] == pytest.approx(2 * 0.4 * transfer / car.track_rear_m)
+    assert sum(fz) == pytest.approx(car.mass_kg * GRAVITY_MPS2)
 
 
 def test_braking_moves_load_forward():
@@ -195,38 +207,51 @@ manoeuvre = st.tuples(
 )
 
 
-@settings(max_examples=200)
-@given(manoeuvre, st.lists(st.floats(0.0, 1.4), min_size=4, max_size=4), st.booleans())
-def test_measure_points_matches_oracle(case, mus, normalised):
+SEDAN_WITH_DRAG = VehicleParameters(roll_stiffness_share_front=0.62, drag_area_m2=0.65)
+LOAD_SENSITIVE_TYRE = TyreParameters(nominal_load_n=4045.0, longitudinal_load_sensitivity=0.05,
+                                     cornering_load_sensitivity=0.2)
+CURVE_TYRE = replace(LOAD_SENSITIVE_TYRE, longitudinal_curve=rig_force_curves(BENCH_TYRE)[0],
+                     lateral_curve=rig_force_curves(BENCH_TYRE)[1])
+TYRES = [TYRE, LOAD_SENSITIVE_TYRE, CURVE_TYRE]
+
+
+@settings(max_examples=300)
+@given(manoeuvre, st.lists(st.floats(0.0, 1.4), min_size=4, max_size=4), st.booleans(),
+       st.sampled_from([VEHICLE, SEDAN_WITH_DRAG]), st.sampled_from(TYRES))
+def test_measure_points_matches_oracle(case, mus, normalised, car, tyre):
     vx, vy, r, delta, ratios, ax, ay = case
     ws = vx * np.array(ratios)
+    p = pack_parameters(car, tyre)
     u = model_inputs(vx, vy, r, delta, ws, ax, ay)
+    u[U_FZ : U_FZ + 4] = vertical_loads(p, ax, ay)
     points = np.array([[*mus, vy], [*mus[::-1], -vy]])
     y = np.zeros((2, 3))
-    measure_points(points, P, u, normalised, 4, y)
-    expected = oracle.measure(VEHICLE, TYRE, points, vx, r, delta, ws, ax, ay, normalised)
+    measure_points(points, p, u, normalised, 4, y)
+    expected = oracle.measure(car, tyre, points, vx, r, delta, ws, ax, ay, normalised)
     np.testing.assert_allclose(y, expected, rtol=1e-9, atol=1e-9)
     # a 4-state point set reads vy from the inputs instead
     y4 = np.zeros((2, 3))
-    measure_points(np.ascontiguousarray(points[:1, :4]).repeat(2, 0), P, u, normalised, -1, y4)
+    measure_points(np.ascontiguousarray(points[:1, :4]).repeat(2, 0), p, u, normalised, -1, y4)
     np.testing.assert_allclose(y4[0], expected[0], rtol=1e-9, atol=1e-9)
 
 
-@settings(max_examples=100)
-@given(manoeuvre, st.lists(st.floats(0.1, 1.3), min_size=4, max_size=4), st.booleans())
-def test_mu_jacobian_matches_finite_differences(case, mus, normalised):
+@settings(max_examples=200)
+@given(manoeuvre, st.lists(st.floats(0.1, 1.3), min_size=4, max_size=4), st.booleans(),
+       st.sampled_from(TYRES))
+def test_mu_jacobian_matches_finite_differences(case, mus, normalised, tyre):
     vx, vy, r, delta, ratios, ax, ay = case
+    p = pack_parameters(VEHICLE, tyre)
     u = model_inputs(vx, vy, r, delta, vx * np.array(ratios), ax, ay)
     x = np.array([*mus, vy])
     jac = np.zeros((3, 4))
-    mu_sensitivity(x, P, u, normalised, 4, jac)
+    mu_sensitivity(x, p, u, normalised, 4, jac)
     h = 1e-6
     points = np.repeat(x[None, :], 8, axis=0)
     for w in range(4):
         points[2 * w, w] += h
         points[2 * w + 1, w] -= h
     y = np.zeros((8, 3))
-    measure_points(points, P, u, normalised, 4, y)
+    measure_points(points, p, u, normalised, 4, y)
     fd = (y[0::2] - y[1::2]).T / (2 * h)
     # a kink at lambda = 1 makes the one-sided slopes differ there: skip those rare points
     scale = np.abs(fd).max() + 1e-3
@@ -241,6 +266,18 @@ def test_normalised_measurement_is_linear_in_mu():
     y = np.zeros((1, 3))
     measure_points(x[None, :], P, u, True, 4, y)
     np.testing.assert_allclose(y[0], jac @ x[:4], rtol=1e-12)
+
+
+def test_drag_lowers_the_ax_row_by_its_deceleration():
+    u = model_inputs(25.0, 0.0, 0.0, 0.0, np.full(4, 25.0), 0.0, 0.0)
+    points = np.full((1, 5), 0.8)
+    points[0, 4] = 0.0
+    without, with_drag = np.zeros((1, 3)), np.zeros((1, 3))
+    measure_points(points, P, u, False, 4, without)
+    measure_points(points, pack_parameters(SEDAN_WITH_DRAG, TYRE), u, False, 4, with_drag)
+    drag_mps2 = 0.5 * 1.225 * 0.65 * 25.0**2 / SEDAN_WITH_DRAG.mass_kg
+    assert without[0, 0] - with_drag[0, 0] == pytest.approx(drag_mps2)
+    np.testing.assert_allclose(with_drag[0, 1:], without[0, 1:])
 
 
 def test_exact_model_blind_to_mu_in_linear_range():

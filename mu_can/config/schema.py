@@ -35,6 +35,12 @@ VEHICLE = {
 }
 """Numeric ``vehicle:`` keys; all are required, and so is ``driven_axle``."""
 
+VEHICLE_OPTIONAL = {
+    "roll_stiffness_share_front": Number(0.2, 0.8, "front share of the lateral load transfer"),
+    "drag_area_m2": Number(0, 3, "C_d A, m^2"),
+}
+"""Optional ``vehicle:`` keys; without them eq. 5's static split and no drag (eq. 1)."""
+
 DRIVEN_AXLES: tuple[str, ...] = get_args(DrivenAxle)
 
 WHEELBASE_M = Number(1.5, 4.5, "m")
@@ -48,7 +54,18 @@ TYRE = {
     "longitudinal_stiffness_per_load": Number(2, 100, "1 per unit slip"),
     "cornering_stiffness_per_load": Number(2, 60, "1/rad"),
 }
-"""``tyre:`` keys (C_x / F_z, C_y / F_z); all are required."""
+"""Numeric ``tyre:`` keys (C_x / F_z, C_y / F_z); both are required."""
+
+TYRE_OPTIONAL = {
+    "nominal_load_n": Number(1000, 12000, "N"),
+    "longitudinal_load_sensitivity": Number(0, 0.9),
+    "cornering_load_sensitivity": Number(0, 0.9),
+}
+"""Optional numeric ``tyre:`` keys: the load at which the stiffnesses hold, and how they fall
+with load (default 0: C = c F_z, as the paper)."""
+
+TYRE_CURVES = ("longitudinal_curve", "lateral_curve")
+"""Optional ``tyre:`` keys, both or neither: tabulated force shapes instead of Dugoff's."""
 
 SIGNAL_KEYS = ("message", "signal", "unit", "factor", "timeout_s")
 REQUIRED_SIGNAL_KEYS = ("message", "signal")

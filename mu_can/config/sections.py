@@ -26,7 +26,8 @@ from mu_can.config.model import OutputSettings
 from mu_can.decoding.e2e import E2EConfig, E2EProfile, E2ESettings
 from mu_can.decoding.errors import E2EConfigError
 from mu_can.estimator.settings import EstimatorSettings
-from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
+from mu_can.vehicle.force_curves import check_curve
+from mu_can.vehicle.parameters import ForceCurve, TyreParameters, VehicleParameters
 
 _HEX = re.compile(r"[0-9A-Fa-f]*")
 
@@ -64,17 +65,18 @@ def vehicle(value: object, problems: Problems) -> VehicleParameters | None:
     section = mapping(value, "vehicle", problems)
     if section is None:
         return None
-    allowed = (*schema.VEHICLE, "driven_axle")
-    known_keys(section, allowed, "vehicle", problems, required=allowed)
+    required = (*schema.VEHICLE, "driven_axle")
+    known_keys(section, (*required, *schema.VEHICLE_OPTIONAL), "vehicle", problems,
+               required=required)
     values: dict[str, Any] = {}
-    for name, spec in schema.VEHICLE.items():
+    for name, spec in (schema.VEHICLE | schema.VEHICLE_OPTIONAL).items():
         if name in section:
             values[name] = number(section[name], f"vehicle.{name}", spec, problems)
     if "driven_axle" in section:
         values["driven_axle"] = choice(
             section["driven_axle"], "vehicle.driven_axle", schema.DRIVEN_AXLES, problems
         )
-    if len(values) != len(allowed) or None in values.values():
+    if not set(required) <= values.keys() or None in values.values():
         return None
     params = VehicleParameters(**values)
     _check_proportions(params, problems)
@@ -106,19 +108,43 @@ def _check_proportions(params: VehicleParameters, problems: Problems) -> None:
 
 
 def tyre(value: object, problems: Problems) -> TyreParameters | None:
-    """Return the ``tyre:`` stiffnesses per unit load, each in its plausible range."""
+    """Return the ``tyre:`` stiffnesses per unit load and, if given, its force curves."""
     section = mapping(value, "tyre", problems)
     if section is None:
         return None
-    known_keys(section, schema.TYRE, "tyre", problems, required=schema.TYRE)
-    values = {
+    known_keys(section, (*schema.TYRE, *schema.TYRE_OPTIONAL, *schema.TYRE_CURVES), "tyre",
+               problems, required=schema.TYRE)
+    values: dict[str, Any] = {
         name: number(section[name], f"tyre.{name}", spec, problems)
-        for name, spec in schema.TYRE.items()
+        for name, spec in (schema.TYRE | schema.TYRE_OPTIONAL).items()
         if name in section
     }
-    if len(values) != len(schema.TYRE) or None in values.values():
+    given = [name for name in schema.TYRE_CURVES if name in section]
+    if len(given) == 1:
+        missing = next(name for name in schema.TYRE_CURVES if name not in section)
+        problems.add(f"tyre.{missing}", f"required with tyre.{given[0]}: give both or neither")
+    for name in given:
+        values[name] = _force_curve(section[name], f"tyre.{name}", problems)
+    if not set(schema.TYRE) <= values.keys() or None in values.values() or len(given) == 1:
         return None
-    return TyreParameters(**values)  # type: ignore[arg-type]
+    return TyreParameters(**values)
+
+
+def _force_curve(value: object, key: str, problems: Problems) -> ForceCurve | None:
+    """Return a list of ``[demand, force_ratio]`` pairs as a force curve, or record why not."""
+    if not isinstance(value, list) or not all(
+        isinstance(pair, list) and len(pair) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair)
+        for pair in value
+    ):
+        problems.add(key, "must be a list of [demand, force_ratio] number pairs")
+        return None
+    curve = tuple((float(d), float(g)) for d, g in value)
+    problem = check_curve(curve)
+    if problem is not None:
+        problems.add(key, problem)
+        return None
+    return curve
 
 
 def estimator(value: object, problems: Problems) -> EstimatorSettings | None:

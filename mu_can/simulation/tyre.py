@@ -252,3 +252,41 @@ def tyre_forces_array(
     fy = np.empty(k.size)
     _forces_flat(k, a, f, m, int(scaling), tyre.pack(), fx, fy)
     return fx.reshape(shape), fy.reshape(shape)
+
+
+RIG_DEMANDS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0,
+               11.0, 15.0, 22.0, 35.0, 60.0, 120.0)
+"""Normalised slip demands of a rig sweep (:func:`rig_force_curves`), besides each peak: up
+to a locked wheel (slip 1, demand c / mu) on ice."""
+
+
+def rig_force_curves(
+    tyre: MagicFormulaTyre, demands: tuple[float, ...] = RIG_DEMANDS
+) -> tuple[tuple[tuple[float, float], ...], tuple[tuple[float, float], ...]]:
+    """The tyre's pure-slip curves as a tyre rig gives them, in the estimator's tabulated
+    form (:mod:`mu_can.vehicle.force_curves`): longitudinal and lateral ``(demand, F / F_z)``
+    pairs at the nominal load, mu = 1, each with its peak as a knot.
+
+    The demand is the linear force over the peak: ``c kappa`` longitudinally (ISO slip),
+    ``c tan(alpha)`` laterally, ``c`` the stiffness per load at the nominal load.
+    """
+    tp = tyre.pack()
+    fz = tyre.nominal_load_n
+    curves = []
+    for stiffness, shape, curvature in (
+        (tyre.longitudinal_stiffness_per_load, tyre.shape_x, tyre.curvature_x),
+        (tyre.cornering_stiffness_per_load, tyre.shape_y, tyre.curvature_y),
+    ):
+        lateral = stiffness == tyre.cornering_stiffness_per_load
+        peak_slip = peak_argument(shape, curvature) * shape / stiffness  # u = x / B, B = c / C
+        peak = stiffness * (math.tan(peak_slip) if lateral else peak_slip)
+        knots = sorted({*demands, round(peak, 6)})
+        points = []
+        for demand in knots:
+            if lateral:
+                _, force = tyre_forces(0.0, math.atan(demand / stiffness), fz, 1.0, 0, tp)
+            else:
+                force, _ = tyre_forces(demand / stiffness, 0.0, fz, 1.0, 0, tp)
+            points.append((demand, round(force / fz, 6)))
+        curves.append(tuple(points))
+    return curves[0], curves[1]

@@ -19,14 +19,23 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from mu_can.vehicle.force_curves import CURVE_SIZE, curve_forces
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     P_CG_HEIGHT,
     P_CG_TO_FRONT,
     P_CG_TO_REAR,
+    P_CURVE_X,
+    P_CURVE_Y,
     P_CX_PER_LOAD,
     P_CY_PER_LOAD,
+    P_DRAG_HALF,
+    P_FZ_NOMINAL,
+    P_HAS_CURVES,
+    P_LOAD_SENS_X,
+    P_LOAD_SENS_Y,
     P_MASS,
+    P_ROLL_SHARE_FRONT,
     P_TRACK_FRONT,
     P_TRACK_REAR,
     P_WHEEL_X,
@@ -47,6 +56,8 @@ U_SIZE = 12
 SPEED_FLOOR_MPS = 0.1
 # Dugoff's s is held below 1 so that 1 - s never vanishes at wheel lock.
 SLIP_MAX = 1.0 - 1e-9
+# However high the load, the stiffness per load keeps this share of its nominal value.
+MIN_STIFFNESS_SHARE = 0.3
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
@@ -58,24 +69,30 @@ def vertical_loads(
     """Quasi-static vertical loads (FL, FR, RL, RR) [N] with load transfer (eq. 5, per ERRATA).
 
     A positive a_y (left turn) moves load to the right wheels, a positive a_x to the rear.
-    The four loads sum to m g for any a_x, a_y.
+    The lateral transfer m a_y h splits between the axles by the front roll-stiffness share
+    ``k_f`` (eq. 5 takes ``k_f = b / l``, the static split). The four loads sum to m g for any
+    a_x, a_y.
     """
     m = p[P_MASS]
     a = p[P_CG_TO_FRONT]
     b = p[P_CG_TO_REAR]
     h = p[P_CG_HEIGHT]
+    share_front = p[P_ROLL_SHARE_FRONT]
     wheelbase = a + b
-    lateral_front = m * ay_mps2 * h / p[P_TRACK_FRONT]
-    lateral_rear = m * ay_mps2 * h / p[P_TRACK_REAR]
+    lateral = m * ay_mps2 * h
+    lateral_front = lateral * share_front / p[P_TRACK_FRONT]
+    lateral_rear = lateral * (1.0 - share_front) / p[P_TRACK_REAR]
     pitch = 0.5 * m * ax_mps2 * h / wheelbase
     half_weight = 0.5 * m * GRAVITY_MPS2
-    # eq. 5: F_z11,12 = (m g / 2 -+ m a_y h / T_f) b / l - m a_x h / (2 l)
-    # eq. 5: F_z21,22 = (m g / 2 -+ m a_y h / T_r) a / l + m a_x h / (2 l)
+    # eq. 5 with k_f = b / l: F_z11,12 = (m g / 2 -+ m a_y h / T_f) b / l - m a_x h / (2 l)
+    # eq. 5 with k_f = b / l: F_z21,22 = (m g / 2 -+ m a_y h / T_r) a / l + m a_x h / (2 l)
+    front = half_weight * b / wheelbase - pitch
+    rear = half_weight * a / wheelbase + pitch
     return (
-        (half_weight - lateral_front) * b / wheelbase - pitch,
-        (half_weight + lateral_front) * b / wheelbase - pitch,
-        (half_weight - lateral_rear) * a / wheelbase + pitch,
-        (half_weight + lateral_rear) * a / wheelbase + pitch,
+        front - lateral_front,
+        front + lateral_front,
+        rear - lateral_rear,
+        rear + lateral_rear,
     )
 
 
@@ -165,6 +182,53 @@ def dugoff_forces(
 
 
 @_jit
+def stiffnesses_per_load(p: NDArray[np.float64], fz_n: float) -> tuple[float, float]:
+    """Longitudinal and cornering stiffness per load at ``fz_n`` [1, 1/rad]: the nominal
+    ones falling by the load sensitivity, ``c (1 - q dfz)``, ``dfz = (F_z - F_z0) / F_z0``."""
+    dfz = (fz_n - p[P_FZ_NOMINAL]) / p[P_FZ_NOMINAL]
+    share_x = max(1.0 - p[P_LOAD_SENS_X] * dfz, MIN_STIFFNESS_SHARE)
+    share_y = max(1.0 - p[P_LOAD_SENS_Y] * dfz, MIN_STIFFNESS_SHARE)
+    return p[P_CX_PER_LOAD] * share_x, p[P_CY_PER_LOAD] * share_y
+
+
+@_jit
+def wheel_forces(
+    p: NDArray[np.float64], mu: float, fz_n: float, alpha_rad: float, kappa: float,
+    normalised: bool,
+) -> tuple[float, float]:
+    """Tyre forces (F_x, F_y) [N] in the wheel frame, on the configured force shape:
+    Dugoff's (:func:`dugoff_forces`) or the tabulated one (:mod:`force_curves`)."""
+    cx, cy = stiffnesses_per_load(p, fz_n)
+    if p[P_HAS_CURVES] == 0.0:
+        return dugoff_forces(mu, fz_n, alpha_rad, kappa, cx, cy, normalised)
+    fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
+                                p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
+                                p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)
+    return fx, fy
+
+
+@_jit
+def wheel_force_sensitivity(
+    p: NDArray[np.float64], mu: float, fz_n: float, alpha_rad: float, kappa: float,
+    normalised: bool,
+) -> tuple[float, float]:
+    """d(F_x, F_y) / d mu [N] of :func:`wheel_forces`, in the wheel frame."""
+    cx, cy = stiffnesses_per_load(p, fz_n)
+    if p[P_HAS_CURVES] != 0.0:
+        _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
+                                      p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
+                                      p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)
+        return dfx, dfy
+    s = min(abs(kappa), SLIP_MAX)
+    tan_alpha = math.tan(alpha_rad)
+    if normalised:
+        d_gain = dugoff_gain(1.0, s, tan_alpha, cx, cy)
+    else:
+        d_gain = dugoff_gain_mu_derivative(max(mu, 0.0), s, tan_alpha, cx, cy)
+    return math.copysign(cx * s * fz_n * d_gain, kappa), cy * tan_alpha * fz_n * d_gain
+
+
+@_jit
 def measure_points(
     points: NDArray[np.float64],
     p: NDArray[np.float64],
@@ -183,13 +247,12 @@ def measure_points(
     """
     m = p[P_MASS]
     iz = p[P_YAW_INERTIA]
-    cx = p[P_CX_PER_LOAD]
-    cy = p[P_CY_PER_LOAD]
     vx = u[U_VX]
     r = u[U_YAW_RATE]
     delta = u[U_ROAD_WHEEL_ANGLE]
     cos_d = math.cos(delta)
     sin_d = math.sin(delta)
+    drag = p[P_DRAG_HALF] * vx * abs(vx)  # eq. 1 has none; the accelerometer feels it
     for k in range(points.shape[0]):
         vy = points[k, vy_index] if vy_index >= 0 else u[U_VY]
         force_x = 0.0
@@ -197,14 +260,14 @@ def measure_points(
         moment_z = 0.0
         for w in range(4):
             alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
-            fx, fy = dugoff_forces(points[k, w], u[U_FZ + w], alpha, kappa, cx, cy, normalised)
+            fx, fy = wheel_forces(p, points[k, w], u[U_FZ + w], alpha, kappa, normalised)
             if w < 2:
                 # eq. 1: front forces rotate by the steer angle into the body frame
                 fx, fy = fx * cos_d - fy * sin_d, fx * sin_d + fy * cos_d
             force_x += fx
             force_y += fy
             moment_z += p[P_WHEEL_X + w] * fy - p[P_WHEEL_Y + w] * fx
-        z_out[k, 0] = force_x / m
+        z_out[k, 0] = (force_x - drag) / m
         z_out[k, 1] = force_y / m
         z_out[k, 2] = moment_z / iz
 
@@ -223,27 +286,18 @@ def mu_sensitivity(
     ``x`` is laid out as a row of :func:`measure_points`' ``points``.
 
     Zero for a tyre in Dugoff's linear range under the exact model: there the force does not
-    depend on mu, and the measurement carries no information about it (ERRATA).
+    depend on mu, and the measurement carries no information about it (ERRATA). A tabulated
+    curve gives information from its first bend on.
     """
     m = p[P_MASS]
     iz = p[P_YAW_INERTIA]
-    cx = p[P_CX_PER_LOAD]
-    cy = p[P_CY_PER_LOAD]
     vx = u[U_VX]
     r = u[U_YAW_RATE]
     delta = u[U_ROAD_WHEEL_ANGLE]
     vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     for w in range(4):
         alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
-        s = min(abs(kappa), SLIP_MAX)
-        tan_alpha = math.tan(alpha)
-        if normalised:
-            d_gain = dugoff_gain(1.0, s, tan_alpha, cx, cy)
-        else:
-            d_gain = dugoff_gain_mu_derivative(max(x[w], 0.0), s, tan_alpha, cx, cy)
-        fz = u[U_FZ + w]
-        dfx = math.copysign(cx * s * fz * d_gain, kappa)
-        dfy = cy * tan_alpha * fz * d_gain
+        dfx, dfy = wheel_force_sensitivity(p, x[w], u[U_FZ + w], alpha, kappa, normalised)
         if w < 2:
             c = math.cos(delta)
             sn = math.sin(delta)

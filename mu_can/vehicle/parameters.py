@@ -13,7 +13,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from mu_can.vehicle.force_curves import CURVE_SIZE, check_curve, pack_curve
+
 GRAVITY_MPS2 = 9.80665
+AIR_DENSITY_KGPM3 = 1.225
+"""ISO standard atmosphere at sea level, 15 degC."""
 
 WHEELS = ("fl", "fr", "rl", "rr")
 FL, FR, RL, RR = range(4)
@@ -33,12 +37,27 @@ P_CY_PER_LOAD = 8
 # Wheel-centre positions relative to the CG (ISO 8855: x forward, y left), 4 + 4 slots.
 P_WHEEL_X = 9
 P_WHEEL_Y = 13
-P_SIZE = 17
+P_ROLL_SHARE_FRONT = 17  # front axle's share of the lateral load transfer
+P_DRAG_HALF = 18  # rho / 2 * C_d A [kg/m]
+P_HAS_CURVES = 19  # 1: tabulated force curves (force_curves), 0: Dugoff
+P_FZ_NOMINAL = 20  # load at which the stiffnesses per load hold [N]
+P_LOAD_SENS_X = 21  # fall of the stiffness per load with the load increment [1]
+P_LOAD_SENS_Y = 22
+P_CURVE_X = 23  # packed longitudinal curve, CURVE_SIZE slots
+P_CURVE_Y = P_CURVE_X + CURVE_SIZE  # packed lateral curve
+P_SIZE = P_CURVE_Y + CURVE_SIZE
 
 
 @dataclass(frozen=True)
 class VehicleParameters:
-    """Rigid-body parameters of the 3-DOF model (eqs. 1, 5) [SI units]."""
+    """Rigid-body parameters of the 3-DOF model (eqs. 1, 5) [SI units].
+
+    ``roll_stiffness_share_front`` is the front axle's share of the lateral load transfer;
+    ``None`` splits it by the static loads, b / l, as eq. 5 does. A real car's anti-roll bars
+    set it elsewhere (front-heavy, 0.55-0.65, on most sedans). ``drag_area_m2`` is C_d A; the
+    drag it gives is part of what the accelerometer reads but not of any tyre force, so
+    leaving it out (0, as eq. 1 does) biases the a_x row by about 0.07 m/s^2 at 60 km/h.
+    """
 
     mass_kg: float = 1650.0
     yaw_inertia_kgm2: float = 3234.0
@@ -50,10 +69,19 @@ class VehicleParameters:
     wheel_radius_m: float = 0.353
     steering_ratio: float = 16.0
     driven_axle: DrivenAxle = "front"
+    roll_stiffness_share_front: float | None = None
+    drag_area_m2: float = 0.0
 
     def __post_init__(self) -> None:
+        share = self.roll_stiffness_share_front
+        if share is not None and not (isinstance(share, int | float) and 0.0 <= share <= 1.0):
+            raise ValueError(f"roll_stiffness_share_front must lie in [0, 1], not {share!r}")
+        if not (isinstance(self.drag_area_m2, int | float) and 0.0 <= self.drag_area_m2 < 10.0):
+            raise ValueError(f"drag_area_m2 must lie in [0, 10), not {self.drag_area_m2!r}")
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name in ("roll_stiffness_share_front", "drag_area_m2"):
+                continue
             if f.name == "driven_axle":
                 if value not in ("front", "rear", "all"):
                     raise ValueError(f"driven_axle must be front, rear or all, not {value!r}")
@@ -65,19 +93,61 @@ class VehicleParameters:
         """Distance between the axles, l = a + b [m]."""
         return self.cg_to_front_axle_m + self.cg_to_rear_axle_m
 
+    @property
+    def front_roll_share(self) -> float:
+        """Front axle's share of the lateral load transfer [1]: as configured, else b / l."""
+        if self.roll_stiffness_share_front is None:
+            return self.cg_to_rear_axle_m / self.wheelbase_m
+        return self.roll_stiffness_share_front
+
+
+ForceCurve = tuple[tuple[float, float], ...]
+"""``(demand, force_ratio)`` pairs of a tabulated force curve (:mod:`force_curves`)."""
+
 
 @dataclass(frozen=True)
 class TyreParameters:
-    """Dugoff stiffnesses per unit vertical load (eqs. 2-3): C_x = c_x F_z, C_y = c_y F_z."""
+    """Tyre stiffnesses per unit vertical load (eqs. 2-3): C_x = c_x F_z, C_y = c_y F_z.
+
+    Without curves the force shape is Dugoff's; with both ``longitudinal_curve`` and
+    ``lateral_curve`` it is the tabulated shape of :mod:`mu_can.vehicle.force_curves`.
+
+    The stiffnesses per load hold at ``nominal_load_n``; a real tyre's fall as the load
+    grows, ``c (1 - q dfz)`` with ``dfz = (F_z - F_z0) / F_z0`` and ``q`` the load
+    sensitivity (Pacejka's ``p_Ky`` family, 0.1-0.3 laterally). The paper's C = c F_z has
+    ``q = 0``.
+    """
 
     longitudinal_stiffness_per_load: float = 20.0
     cornering_stiffness_per_load: float = 18.0
+    longitudinal_curve: ForceCurve | None = None
+    lateral_curve: ForceCurve | None = None
+    nominal_load_n: float = 4000.0
+    longitudinal_load_sensitivity: float = 0.0
+    cornering_load_sensitivity: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
+        for name in ("longitudinal_stiffness_per_load", "cornering_stiffness_per_load",
+                     "nominal_load_n"):
+            value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{f.name} must be a positive finite number, not {value!r}")
+                raise ValueError(f"{name} must be a positive finite number, not {value!r}")
+        for name in ("longitudinal_load_sensitivity", "cornering_load_sensitivity"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0.0 <= value < 1.0):
+                raise ValueError(f"{name} must lie in [0, 1), not {value!r}")
+        if (self.longitudinal_curve is None) != (self.lateral_curve is None):
+            raise ValueError("give both longitudinal_curve and lateral_curve, or neither")
+        for name in ("longitudinal_curve", "lateral_curve"):
+            curve = getattr(self, name)
+            problem = None if curve is None else check_curve(curve)
+            if problem is not None:
+                raise ValueError(f"{name}: {problem}")
+
+    @property
+    def has_curves(self) -> bool:
+        """True when the force shape is tabulated rather than Dugoff's."""
+        return self.lateral_curve is not None
 
 
 def pack_parameters(vehicle: VehicleParameters, tyre: TyreParameters) -> NDArray[np.float64]:
@@ -96,4 +166,12 @@ def pack_parameters(vehicle: VehicleParameters, tyre: TyreParameters) -> NDArray
     half_tf, half_tr = vehicle.track_front_m / 2, vehicle.track_rear_m / 2
     p[P_WHEEL_X : P_WHEEL_X + 4] = (a, a, -b, -b)
     p[P_WHEEL_Y : P_WHEEL_Y + 4] = (half_tf, -half_tf, half_tr, -half_tr)
+    p[P_ROLL_SHARE_FRONT] = vehicle.front_roll_share
+    p[P_DRAG_HALF] = 0.5 * AIR_DENSITY_KGPM3 * vehicle.drag_area_m2
+    p[P_HAS_CURVES] = 1.0 if tyre.has_curves else 0.0
+    p[P_FZ_NOMINAL] = tyre.nominal_load_n
+    p[P_LOAD_SENS_X] = tyre.longitudinal_load_sensitivity
+    p[P_LOAD_SENS_Y] = tyre.cornering_load_sensitivity
+    p[P_CURVE_X : P_CURVE_X + CURVE_SIZE] = pack_curve(tyre.longitudinal_curve)
+    p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE] = pack_curve(tyre.lateral_curve)
     return p
