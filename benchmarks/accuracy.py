@@ -44,6 +44,7 @@ from mu_can.evaluation import (
     read_truth_table,
     score_run,
 )
+from mu_can.evaluation.accuracy import UTIL_THRESHOLD
 from mu_can.simulation import SCENARIOS
 
 SCALINGS = ("peak", "similar")
@@ -124,8 +125,12 @@ def simulate_log(directory: Path, scenario: str, scaling: str, seed: int,
     return log
 
 
-def run_cell(cell: Cell, log: Path, config: Path, plots: Path | None = None) -> CellResult:
-    """Replay ``log`` with ``config`` (``mu-can replay``), score it, plot it if asked."""
+def run_cell(cell: Cell, log: Path, config: Path, plots: Path | None = None,
+             util_threshold: float = UTIL_THRESHOLD) -> CellResult:
+    """Replay ``log`` with ``config`` (``mu-can replay``), score it, plot it if asked.
+
+    ``util_threshold`` is the friction utilisation at which a wheel's settling clock starts.
+    """
     start = time.perf_counter()
     table = log.with_name(cell.stem + ".csv")
     code, err = _run_cli(["replay", os.fspath(log), "--config", os.fspath(config),
@@ -135,7 +140,7 @@ def run_cell(cell: Cell, log: Path, config: Path, plots: Path | None = None) -> 
                           f"replay exit {code}: {err.strip().splitlines()[-1:]}")
     est = read_estimate_table(table)
     truth = read_truth_table(log.with_name(log.stem + ".truth.csv"))
-    score = score_run(est, truth)
+    score = score_run(est, truth, util_threshold=util_threshold)
     goals = tuple(check_goals(cell.scenario, score))
     plot = ""
     if plots is not None:
@@ -148,7 +153,7 @@ def run_cell(cell: Cell, log: Path, config: Path, plots: Path | None = None) -> 
     return CellResult(cell, score, goals, time.perf_counter() - start, plot=plot)
 
 
-def _run_cell_args(args: tuple[Cell, Path, Path, Path | None]) -> CellResult:
+def _run_cell_args(args: tuple[Cell, Path, Path, Path | None, float]) -> CellResult:
     return run_cell(*args)
 
 
@@ -214,7 +219,7 @@ def format_table(results: Sequence[CellResult], show_paper: bool = True) -> list
 
 
 LEGEND = """\
-settle s: worst wheel, from its first physical excitation (truth util >= 0.5) to staying within
+settle s: worst wheel, from its first physical excitation (truth util >= {util:g}) to staying within
 +-5 % of the truth (never: outside at the end); resettle: the same after mu_step's change.
 ss err% / band +-: mean relative / largest absolute error after settling, worst wheel, last
 segment (not settled: the last third). cov%: 2-sigma coverage, worst wheel. avail%: share with
@@ -249,6 +254,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="worker processes (default 1)")
     parser.add_argument("--keep", type=Path, default=None, metavar="DIR",
                         help="keep the logs, truth and estimate tables in DIR")
+    parser.add_argument("--excitation-util", type=float, default=UTIL_THRESHOLD, metavar="U",
+                        help="friction utilisation that starts a wheel's settling clock "
+                        f"(default {UTIL_THRESHOLD:g}, the goals' definition)")
     return parser.parse_args(argv)
 
 
@@ -263,7 +271,8 @@ def grid(args: argparse.Namespace) -> list[Cell]:
 
 def run_grid(cells: Sequence[Cell], directory: Path, *, base_config: Path | None = None,
              seed: int = 0, duration_s: float | None = None, plots: Path | None = None,
-             jobs: int = 1) -> tuple[list[CellResult], float]:
+             jobs: int = 1, util_threshold: float = UTIL_THRESHOLD,
+             ) -> tuple[list[CellResult], float]:
     """Simulate, replay and score ``cells`` in ``directory``; results and simulation time [s]."""
     base = base_config or default_config_path()
     keys = list(dict.fromkeys((c.method, c.model) for c in cells))
@@ -272,9 +281,10 @@ def run_grid(cells: Sequence[Cell], directory: Path, *, base_config: Path | None
     start = time.perf_counter()
     sim_args = [(directory, s, sc, seed, duration_s) for s, sc in drives]
 
-    def cell_args(logs: dict[tuple[str, str], Path]) -> list[tuple[Cell, Path, Path, Path | None]]:
-        return [(c, logs[(c.scenario, c.scaling)], configs[(c.method, c.model)], plots)
-                for c in cells]
+    def cell_args(logs: dict[tuple[str, str], Path],
+                  ) -> list[tuple[Cell, Path, Path, Path | None, float]]:
+        return [(c, logs[(c.scenario, c.scaling)], configs[(c.method, c.model)], plots,
+                 util_threshold) for c in cells]
 
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -306,12 +316,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             directory = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="mu_acc_")))
         results, sim_s = run_grid(cells, directory, base_config=args.config, seed=args.seed,
-                                  duration_s=args.duration, plots=plots, jobs=max(1, args.jobs))
+                                  duration_s=args.duration, plots=plots, jobs=max(1, args.jobs),
+                                  util_threshold=args.excitation_util)
     wall = time.perf_counter() - started
     for line in format_table(results):
         print(line)
     print()
-    print(LEGEND)
+    print(LEGEND.format(util=args.excitation_util))
     met = sum(1 for r in results if r.score is not None and all(g.met for g in r.goals))
     print(f"\n{len(results)} runs, {met} meet every goal; {len(cells)} replays of "
           f"{len({(c.scenario, c.scaling) for c in cells})} simulated drives in "

@@ -1,6 +1,7 @@
 """CAN traffic of the reference vehicle (``dbc/reference_vehicle.dbc``) for pipeline tests.
 
-The signals come from :mod:`tests.own_model_drive`; each message is encoded with cantools at
+The signals come from :mod:`tests.own_model_drive`, on the default configuration's car and tyre
+(what ``mu-can replay`` without ``--config`` assumes); each message is encoded with cantools at
 its DBC cycle time, with alive counter and E2E CRC, its own phase offset, and optionally
 traffic on IDs the configuration does not use, as on a real bus.
 """
@@ -13,10 +14,10 @@ import random
 import numpy as np
 
 from mu_can.busio import Frame
+from mu_can.config import load_config
 from mu_can.decoding import REFERENCE_DBC, load_database
 from mu_can.decoding.e2e import message_e2e, protect
 from mu_can.estimator.signals import Signal
-from mu_can.vehicle.parameters import VehicleParameters
 from tests.own_model_drive import Profile, drive
 
 MPS_TO_KPH = 3.6
@@ -52,7 +53,9 @@ def reference_frames(
 ) -> list[Frame]:
     """Frames of a drive, in time order, on the reference DBC's messages."""
     db = load_database([REFERENCE_DBC])
-    vehicle = VehicleParameters()
+    config = load_config(None)
+    drive_kwargs = {"vehicle": config.vehicle, "tyre": config.tyre, **drive_kwargs}
+    vehicle = config.vehicle
     rng = random.Random(seed)
     messages = {name: db.get_message_by_name(name) for name in ("WHEEL_SPEEDS", "STEERING", "IMU")}
     protection = {name: message_e2e(m) for name, m in messages.items()}

@@ -9,7 +9,6 @@ wrong, not one that is merely untuned.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import yaml
 
 from benchmarks.accuracy import Cell, cell_config, run_grid
@@ -29,11 +28,6 @@ def test_cell_config_sets_the_filter_and_keeps_the_rest_loadable(tmp_path) -> No
     assert config.vehicle == load_config(None).vehicle
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the estimator does not yet reach the bench's accuracy on a Magic Formula tyre "
-    "(the bench-simulator issue stays open until it does)",
-)
 def test_paper_wet_ends_near_the_truth_with_honest_uncertainty(tmp_path) -> None:
     cell = Cell("paper_wet", "peak", "ckf", "exact")
     [result], _ = run_grid([cell], tmp_path, duration_s=10.0)

@@ -76,6 +76,32 @@ ERROR_CASES: dict[str, tuple[Edit, str, str]] = {
         "tyre.cornering_stiffness_per_load",
         "must be 2 to 60 [1/rad]",
     ),
+    "roll stiffness share": (
+        vehicle(roll_stiffness_share_front=60),
+        "vehicle.roll_stiffness_share_front",
+        "must be 0.2 to 0.8",
+    ),
+    "drag area": (vehicle(drag_area_m2=-0.6), "vehicle.drag_area_m2", "must be 0 to 3"),
+    "load sensitivity": (
+        add("tyre", cornering_load_sensitivity=2),
+        "tyre.cornering_load_sensitivity",
+        "must be 0 to 0.9",
+    ),
+    "one force curve without the other": (
+        drop("tyre", "longitudinal_curve"),
+        "tyre.longitudinal_curve",
+        "required with tyre.lateral_curve: give both or neither",
+    ),
+    "force curve not pairs": (
+        add("tyre", lateral_curve=[0.5, 1.0]),
+        "tyre.lateral_curve",
+        "must be a list of [demand, force_ratio] number pairs",
+    ),
+    "force curve without its peak": (
+        add("tyre", lateral_curve=[[0.5, 0.45], [2.0, 0.9]]),
+        "tyre.lateral_curve",
+        "the largest force ratio must be 1",
+    ),
     "rate": (lambda d: d.update(rate_hz=5000), "rate_hz", "must be 10 to 2000 [Hz], not 5000"),
     "unknown top key": (
         lambda d: d.update(filtre={}),
@@ -282,6 +308,8 @@ def test_default_config_prints_what_is_decoded_and_sent(
     assert main(["check-config"]) == 0
     out = capsys.readouterr().out
     assert "ckf filter, exact tyre model, 100 Hz" in out
+    assert ("tyre: tabulated force curves, load sensitivity 0.05 / 0.2; roll share front "
+            "0.60, drag area 0.65 m^2") in out
     decoded, sent = out.split("decoded:")[1].split("sent:")
     for row in (
         (

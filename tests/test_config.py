@@ -24,6 +24,8 @@ from mu_can.decoding.e2e import E2EConfig, E2EProfile, E2ESettings
 from mu_can.errors import MuCanError
 from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status
 from mu_can.estimator.signals import N_SIGNALS
+from mu_can.simulation.plant import PlantParameters
+from mu_can.simulation.tyre import MagicFormulaTyre, rig_force_curves
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 
 DATA = Path(__file__).parent / "data"
@@ -61,13 +63,39 @@ def test_default_config_is_the_interface_example() -> None:
     assert config.dbc_paths == (REFERENCE_DBC.resolve(),)
     assert dict(config.bus) == {"interface": "socketcan", "channel": "can0"}
     assert config.rate_hz == 100.0
-    assert config.vehicle == VehicleParameters()
-    assert config.tyre == TyreParameters()
+    # the reference sedan of the bench, as its maker would describe it
+    plant = PlantParameters()
+    assert config.vehicle == VehicleParameters(
+        roll_stiffness_share_front=plant.roll_stiffness_share_front,
+        drag_area_m2=plant.drag_area_m2,
+    )
+    bench_tyre = MagicFormulaTyre()
+    assert config.tyre.nominal_load_n == bench_tyre.nominal_load_n
+    assert config.tyre.cornering_load_sensitivity == bench_tyre.load_sensitivity_y
+    assert config.tyre.longitudinal_load_sensitivity == bench_tyre.load_sensitivity_x
+    # its force curves are a rig sweep of the bench tyre, written to 4 decimals
+    for written, swept in zip((config.tyre.longitudinal_curve, config.tyre.lateral_curve),
+                              rig_force_curves(bench_tyre), strict=True):
+        np.testing.assert_allclose(written, swept, atol=5e-5)
     assert config.bindings == REFERENCE_BINDINGS
     assert config.estimator == EstimatorSettings()
     assert config.e2e == E2ESettings()
     assert config.output == OutputSettings()
     assert config.output_frame_keys == {(0x6A0, False), (0x6A1, False), (0x6A2, False)}
+
+
+def test_without_the_optional_model_keys_the_model_is_the_papers(tmp_path: Path) -> None:
+    def edit(d: dict[str, Any]) -> None:
+        for key in ("roll_stiffness_share_front", "drag_area_m2"):
+            del d["vehicle"][key]
+        for key in ("nominal_load_n", "longitudinal_load_sensitivity",
+                    "cornering_load_sensitivity", "longitudinal_curve", "lateral_curve"):
+            del d["tyre"][key]
+
+    config = load_config(write_config(tmp_path, edit))
+    assert config.vehicle == VehicleParameters() and config.tyre == TyreParameters()
+    assert not config.tyre.has_curves and config.vehicle.front_roll_share == pytest.approx(
+        config.vehicle.cg_to_rear_axle_m / config.vehicle.wheelbase_m)
 
 
 def test_config_paths() -> None:

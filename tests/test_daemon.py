@@ -37,7 +37,7 @@ def no_leaked_virtual_channels():
 
 @pytest.fixture(scope="module")
 def drive_frames():
-    return reference_frames(np.full(4, MU), 7.0, sine_steer(0.06, 0.5), other_ids=4)
+    return reference_frames(np.full(4, MU), 7.0, sine_steer(0.1, 0.5), other_ids=4)
 
 
 def start(daemon: Daemon) -> Thread:

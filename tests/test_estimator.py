@@ -18,8 +18,11 @@ from tests.own_model_drive import drive, sine_steer
 VEHICLE = VehicleParameters()
 TYRE = TyreParameters()
 # The own-model drives are noise-free and exactly the filter's model, so R is set at sensor
-# level; the defaults also carry the tyre-model error of a real (or Magic Formula) tyre.
-OWN_MODEL = {"accel_noise_mps2": 0.3, "yaw_acceleration_model_error_radps2": 0.3}
+# level; the defaults also carry the tyre-model error of a real (or Magic Formula) tyre. Q is
+# the faster random walk of the first tuning: the EKF, whose Jacobian vanishes wherever the
+# estimate puts a tyre in Dugoff's linear range, converges only with it.
+OWN_MODEL = {"accel_noise_mps2": 0.3, "yaw_acceleration_model_error_radps2": 0.3,
+             "mu_common_rate_per_s": 0.02}
 
 
 def run(estimator, mu, duration_s, steer, **kwargs):
@@ -211,7 +214,7 @@ def test_inconsistent_innovations_are_detected_and_the_filter_restarts():
 
 def test_a_stuck_yaw_rate_sensor_is_caught_as_implausible():
     estimator = MuEstimator(VEHICLE, TYRE)
-    statuses = []
+    statuses, mus, stds = [], [], []
     stuck = None
     for k, (t_ns, signals, _) in enumerate(drive(np.full(4, 0.6), 8.0, sine_steer(0.06, 0.5))):
         if k >= 300:
@@ -219,10 +222,16 @@ def test_a_stuck_yaw_rate_sensor_is_caught_as_implausible():
             stuck = signals[Signal.YAW_RATE] if stuck is None else stuck
             signals[Signal.YAW_RATE] = stuck
         statuses.append(estimator.step(t_ns, signals))
+        mus.append(estimator.mu.copy())
+        stds.append(estimator.std.copy())
     flagged = [bool(s & Status.INPUTS_IMPLAUSIBLE) for s in statuses]
     assert not any(flagged[:300])
     assert all(flagged[300 + 150 :])  # within 1.5 s, and for as long as it stays stuck
-    np.testing.assert_allclose(estimator.std, EstimatorSettings().mu_initial_std, rtol=1e-6)
+    # while flagged nothing is learnt: the estimate holds and its uncertainty only grows
+    held = np.array(mus[300 + 150 :])
+    np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))
+    assert np.all(np.diff(np.array(stds[300 + 150 :]), axis=0) >= 0.0)
+    assert np.any(stds[-1] > stds[300 + 150])
 
 
 def test_rejects_a_nonpositive_rate():

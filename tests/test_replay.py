@@ -24,7 +24,7 @@ DURATION_S = 8.0
 
 @pytest.fixture(scope="module")
 def frames():
-    return reference_frames(np.full(4, MU), DURATION_S, sine_steer(0.06, 0.5), other_ids=6)
+    return reference_frames(np.full(4, MU), DURATION_S, sine_steer(0.1, 0.5), other_ids=6)
 
 
 @pytest.fixture(scope="module")

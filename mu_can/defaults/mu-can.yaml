@@ -11,7 +11,7 @@ bus:                               # passed to can.Bus(**bus); not used by repla
   interface: socketcan             # default {}: python-can's own configuration (~/.canrc)
   channel: can0
 rate_hz: 100                       # estimator loop rate, 10..2000 Hz (default 100)
-vehicle:                           # all keys required
+vehicle:                           # all keys required but the two marked optional
   mass_kg: 1650                    # 300..4500
   yaw_inertia_kgm2: 3234           # 100..15000, and 0.4..2.0 x mass_kg * a * b
   cg_to_front_axle_m: 1.40         # a, 0.3..3.5; wheelbase a + b 1.5..4.5 m
@@ -22,9 +22,29 @@ vehicle:                           # all keys required
   wheel_radius_m: 0.353            # rolling radius, 0.15..0.6
   steering_ratio: 16.0             # steering-wheel angle / road-wheel angle, 5..30
   driven_axle: front               # front | rear | all
-tyre:                              # all keys required
+  roll_stiffness_share_front: 0.6  # optional, 0.2..0.8: front share of the lateral load
+                                   # transfer (default b / l, eq. 5's static split)
+  drag_area_m2: 0.65               # optional, 0..3: C_d A, the aerodynamic drag in the
+                                   # a_x row (default 0, as eq. 1)
+tyre:                              # the two stiffnesses required, the rest optional
   longitudinal_stiffness_per_load: 20.0   # C_x / F_z  (1 per unit slip), 2..100
   cornering_stiffness_per_load: 18.0      # C_y / F_z  (1 per rad), 2..60
+  nominal_load_n: 4045                    # 1000..12000 N: where the stiffnesses hold
+  longitudinal_load_sensitivity: 0.05     # 0..0.9: stiffness per load c (1 - q dfz),
+  cornering_load_sensitivity: 0.2         # dfz = (F_z - nominal) / nominal (default 0)
+  # Force shape over the normalised slip demand d = c slip / mu (the linear force over the
+  # peak): [d, F / (mu F_z)] pairs from a pure-slip rig sweep at the nominal load, peak 1.
+  # Give both curves or neither; without them the shape is Dugoff's (eqs. 2-3). These are
+  # the reference sedan's tyres.
+  longitudinal_curve: [[0.25, 0.2465], [0.5, 0.4725], [0.75, 0.6616], [1, 0.8049],
+      [1.25, 0.9025], [1.5, 0.9613], [1.75, 0.9907], [2, 0.9999], [2.0338, 1.0000],
+      [2.5, 0.9845], [3, 0.9507], [3.5, 0.9136], [4, 0.8787], [5, 0.8203], [6, 0.7761],
+      [8, 0.7162], [11, 0.6644], [15, 0.6267], [22, 0.5935], [35, 0.5670], [60, 0.5484],
+      [120, 0.5354]]
+  lateral_curve: [[0.25, 0.2459], [0.5, 0.4680], [0.75, 0.6486], [1, 0.7813], [1.25, 0.8711],
+      [1.5, 0.9281], [1.75, 0.9626], [2, 0.9825], [2.5, 0.9984], [2.79833, 1.0000],
+      [3, 0.9995], [3.5, 0.9952], [4, 0.9893], [5, 0.9774], [6, 0.9672], [8, 0.9525],
+      [11, 0.9394], [15, 0.9300], [22, 0.9220], [35, 0.9162], [60, 0.9127], [120, 0.9106]]
 signals:                           # physical input -> where it is on the bus
   wheel_speed_fl: {message: WHEEL_SPEEDS, signal: WHEEL_SPEED_FL, unit: km/h}
   wheel_speed_fr: {message: WHEEL_SPEEDS, signal: WHEEL_SPEED_FR, unit: km/h}
@@ -54,7 +74,7 @@ signals:                           # physical input -> where it is on the bus
 #   mu_initial_std: 0.25
 #   mu_min: 0.05
 #   mu_max: 1.3
-#   mu_common_rate_per_s: 0.02         # variance growth of the road's mu, all wheels [1/s]
+#   mu_common_rate_per_s: 0.005        # variance growth of the road's mu, all wheels [1/s]
 #   mu_wheel_rate_per_s: 0.002         # variance growth of each wheel's deviation [1/s]
 #   estimate_lateral_velocity: true    # false: v_y from signals.lateral_velocity
 #   estimate_accel_bias: false         # true: bias states on a_x, a_y

@@ -54,7 +54,7 @@ class EstimatorSettings:
     mu_initial_std: float = 0.25
     mu_min: float = 0.05
     mu_max: float = 1.3
-    mu_common_rate_per_s: float = 0.02
+    mu_common_rate_per_s: float = 0.005
     """Variance growth of the road's mu, shared by all four wheels [1/s]."""
     mu_wheel_rate_per_s: float = 0.002
     """Variance growth of each wheel's own deviation from the shared mu [1/s]."""
