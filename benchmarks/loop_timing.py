@@ -37,6 +37,11 @@ from tests.reference_traffic import reference_frames
 OTHER_IDS = 20
 """Unused IDs on the bus besides the three inputs (about 1,300 frames/s in all)."""
 
+LOOP_S = 24.0
+"""Length of the traffic that repeats for as long as a rate runs [s]: 2,400 frames of each
+100 Hz input, a whole number of turns of both alive counters (0-14 and 0-15) and of the
+0.5 Hz steering sine, so the repeats join without a counter jump the E2E checks reject."""
+
 
 def resident_bytes() -> int:
     """Resident set size of this process [bytes]."""
@@ -49,8 +54,10 @@ class StepLog:
     growing heap of objects for the garbage collector to walk inside the loop's periods."""
 
     def __init__(self, capacity: int) -> None:
-        self.times_ns = np.zeros((capacity, 4), dtype=np.int64)  # deadline, start, end, input
-        self.frames = np.zeros(capacity, dtype=np.int64)
+        # Filled, not zeroed: zeroed pages only become resident when first written, and the
+        # records of an hour (14 MB) would then show as the process's memory growth.
+        self.times_ns = np.full((capacity, 4), -1, dtype=np.int64)  # deadline, start, end, input
+        self.frames = np.full(capacity, -1, dtype=np.int64)
         self.count = 0
 
     def record(self, record: StepRecord) -> None:
@@ -130,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--other-ids", type=int, default=OTHER_IDS,
                         help="unused IDs on the bus at ~50 frames/s each (154: ~8,000 frames/s)")
     args = parser.parse_args(argv)
-    frames = reference_frames(np.full(4, 0.6), 20.0, sine_steer(0.06, 0.5),
+    frames = reference_frames(np.full(4, 0.6), LOOP_S, sine_steer(0.06, 0.5),
                               other_ids=args.other_ids)
     header = None
     for rate in args.rates:
