@@ -46,6 +46,7 @@ from mu_can.evaluation import (
 )
 from mu_can.evaluation.accuracy import UTIL_THRESHOLD
 from mu_can.simulation import SCENARIOS
+from mu_can.simulation.tyre import BENCH_TYRES
 
 SCALINGS = ("peak", "similar")
 METHODS = ("ckf", "ukf", "ekf")
@@ -112,11 +113,11 @@ def cell_config(base: Path, directory: Path, method: str, model: str) -> Path:
 
 
 def simulate_log(directory: Path, scenario: str, scaling: str, seed: int,
-                 duration_s: float | None) -> Path:
+                 duration_s: float | None, bench_tyre: str = "reference") -> Path:
     """``mu-can simulate`` into ``directory``; the log's path (truth beside it)."""
     log = directory / f"{scenario}_{scaling}.log"
     argv = ["simulate", "--scenario", scenario, "--friction-scaling", scaling,
-            "--seed", str(seed), "--out", os.fspath(log)]
+            "--seed", str(seed), "--bench-tyre", bench_tyre, "--out", os.fspath(log)]
     if duration_s is not None:
         argv += ["--duration", repr(duration_s)]
     code, err = _run_cli(argv)
@@ -157,7 +158,7 @@ def _run_cell_args(args: tuple[Cell, Path, Path, Path | None, float]) -> CellRes
     return run_cell(*args)
 
 
-def _simulate_args(args: tuple[Path, str, str, int, float | None]) -> Path:
+def _simulate_args(args: tuple[Path, str, str, int, float | None, str]) -> Path:
     return simulate_log(*args)
 
 
@@ -254,6 +255,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="worker processes (default 1)")
     parser.add_argument("--keep", type=Path, default=None, metavar="DIR",
                         help="keep the logs, truth and estimate tables in DIR")
+    parser.add_argument("--bench-tyre", choices=list(BENCH_TYRES), default="reference",
+                        help="the plant's tyre (default reference, whose rig sweep is the "
+                        "default config's force curves)")
     parser.add_argument("--excitation-util", type=float, default=UTIL_THRESHOLD, metavar="U",
                         help="friction utilisation that starts a wheel's settling clock "
                         f"(default {UTIL_THRESHOLD:g}, the goals' definition)")
@@ -272,14 +276,14 @@ def grid(args: argparse.Namespace) -> list[Cell]:
 def run_grid(cells: Sequence[Cell], directory: Path, *, base_config: Path | None = None,
              seed: int = 0, duration_s: float | None = None, plots: Path | None = None,
              jobs: int = 1, util_threshold: float = UTIL_THRESHOLD,
-             ) -> tuple[list[CellResult], float]:
+             bench_tyre: str = "reference") -> tuple[list[CellResult], float]:
     """Simulate, replay and score ``cells`` in ``directory``; results and simulation time [s]."""
     base = base_config or default_config_path()
     keys = list(dict.fromkeys((c.method, c.model) for c in cells))
     configs = {key: cell_config(base, directory, *key) for key in keys}
     drives = list(dict.fromkeys((c.scenario, c.scaling) for c in cells))
     start = time.perf_counter()
-    sim_args = [(directory, s, sc, seed, duration_s) for s, sc in drives]
+    sim_args = [(directory, s, sc, seed, duration_s, bench_tyre) for s, sc in drives]
 
     def cell_args(logs: dict[tuple[str, str], Path],
                   ) -> list[tuple[Cell, Path, Path, Path | None, float]]:
@@ -317,7 +321,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             directory = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="mu_acc_")))
         results, sim_s = run_grid(cells, directory, base_config=args.config, seed=args.seed,
                                   duration_s=args.duration, plots=plots, jobs=max(1, args.jobs),
-                                  util_threshold=args.excitation_util)
+                                  util_threshold=args.excitation_util,
+                                  bench_tyre=args.bench_tyre)
     wall = time.perf_counter() - started
     for line in format_table(results):
         print(line)

@@ -53,6 +53,20 @@ def test_same_arguments_give_identical_bytes(tmp_path):
     assert other.read_bytes() != runs[0].read_bytes()
 
 
+def test_bench_tyre_changes_the_plant_and_reference_is_the_default(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    default = simulate(tmp_path / "a", "d.log")
+    reference = simulate(tmp_path / "b", "d.log", "--bench-tyre", "reference")
+    assert default.read_bytes() == reference.read_bytes()
+    peaky = simulate(tmp_path, "peaky.log", "--bench-tyre", "peaky")
+    assert peaky.read_bytes() != default.read_bytes()
+    # same road, other tyre: the friction used differs for the same manoeuvre
+    util = [[float(r["util_fl"]) for r in csv.DictReader(path.with_name(
+        path.stem + ".truth.csv").open(newline=""))] for path in (default, peaky)]
+    assert util[0] != util[1]
+
+
 def test_python_can_formats_are_written(tmp_path):
     log = simulate(tmp_path, "drive.asc")
     with can.LogReader(str(log)) as reader:

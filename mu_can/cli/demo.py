@@ -11,6 +11,7 @@ import threading
 
 from mu_can.cli.scenario_options import (
     add_scenario_options,
+    bench_model,
     check_scenario_options,
     scenario_epilog,
 )
@@ -53,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     configure_logging(logging.DEBUG if args.debug else logging.WARNING, os.environ)
     config = load_config(None)
     simulation = simulate(args.scenario, args.duration,
-                          FrictionScaling.from_name(args.friction_scaling), args.seed)
+                          FrictionScaling.from_name(args.friction_scaling), args.seed,
+                          model=bench_model(args))
     duration_s = simulation.drive.n_steps * simulation.drive.step_s
     print(f"mu-can demo: {args.scenario} ({SCENARIOS[args.scenario].description}), "
           f"{duration_s:g} s, friction scaling {args.friction_scaling}, seed {args.seed}; "

@@ -6,8 +6,9 @@ import argparse
 import math
 
 from mu_can.errors import UsageError
+from mu_can.simulation.drive import BenchModel
 from mu_can.simulation.scenarios import SCENARIOS
-from mu_can.simulation.tyre import FrictionScaling
+from mu_can.simulation.tyre import BENCH_TYRES, FrictionScaling
 
 
 def scenario_epilog() -> str:
@@ -19,7 +20,7 @@ def scenario_epilog() -> str:
 
 def add_scenario_options(parser: argparse.ArgumentParser, default: str | None) -> None:
     """Add ``--scenario`` (required without a ``default``), ``--duration``,
-    ``--friction-scaling`` and ``--seed``."""
+    ``--friction-scaling``, ``--seed`` and ``--bench-tyre``."""
     if default is None:
         parser.add_argument("--scenario", required=True, metavar="NAME",
                             help="one of the scenarios listed below")
@@ -34,6 +35,10 @@ def add_scenario_options(parser: argparse.ArgumentParser, default: str | None) -
                              "similar: the whole curve, slope included (CarSim, the paper)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of sensor noise, biases and frame jitter (default 0)")
+    parser.add_argument("--bench-tyre", choices=list(BENCH_TYRES), default="reference",
+                        help="the plant's tyre: the reference sedan's (default; the default "
+                             "config's force curves are its rig sweep) or one they were not "
+                             "fitted to")
 
 
 def check_scenario_options(args: argparse.Namespace) -> None:
@@ -42,3 +47,8 @@ def check_scenario_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--scenario {args.scenario}: unknown; known: {', '.join(SCENARIOS)}")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration {args.duration}: must be a positive number of seconds")
+
+
+def bench_model(args: argparse.Namespace) -> BenchModel:
+    """The plant the options describe: the reference sedan on ``--bench-tyre``."""
+    return BenchModel(tyre=BENCH_TYRES[args.bench_tyre])

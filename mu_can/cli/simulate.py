@@ -8,6 +8,7 @@ from pathlib import Path
 
 from mu_can.cli.scenario_options import (
     add_scenario_options,
+    bench_model,
     check_scenario_options,
     scenario_epilog,
 )
@@ -60,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--fault: {error}") from None
     try:
         simulation = simulate(args.scenario, args.duration,
-                              FrictionScaling.from_name(args.friction_scaling), args.seed, faults)
+                              FrictionScaling.from_name(args.friction_scaling), args.seed, faults,
+                              model=bench_model(args))
     except ValueError as error:
         raise UsageError(str(error)) from None
     if args.out is not None:

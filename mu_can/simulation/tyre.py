@@ -254,6 +254,19 @@ def tyre_forces_array(
     return fx.reshape(shape), fy.reshape(shape)
 
 
+BENCH_TYRES: dict[str, MagicFormulaTyre] = {
+    "reference": MagicFormulaTyre(),
+    "peaky": MagicFormulaTyre(shape_x=1.75, curvature_x=-0.8, shape_y=1.45, curvature_y=-0.8),
+    "round": MagicFormulaTyre(shape_x=1.5, curvature_x=0.0, shape_y=1.2, curvature_y=0.0),
+    "stiff": MagicFormulaTyre(longitudinal_stiffness_per_load=23.0,
+                              cornering_stiffness_per_load=20.0),
+}
+"""Tyres the bench can fit: the reference sedan's (whose rig sweep is the default config's
+force curves), and three it was not fitted to: a sharper peak with more fall-off beyond it
+(a performance tyre), a rounder curve that barely falls off (a winter tyre), and 11-15 %
+more slip stiffness (a new tyre, a higher pressure)."""
+
+
 RIG_DEMANDS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0,
                11.0, 15.0, 22.0, 35.0, 60.0, 120.0)
 """Normalised slip demands of a rig sweep (:func:`rig_force_curves`), besides each peak: up
