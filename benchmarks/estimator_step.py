@@ -160,9 +160,7 @@ def main() -> None:
     times, signals = record_drive(args.duration)
     time_mu_can(times[:200], signals[:200], 1)  # load the compiled kernels
     ours = time_mu_can(times, signals, args.repeats)
-    curves = load_config(None).tyre
-    time_mu_can(times[:200], signals[:200], 1, curves)
-    ours_curves = time_mu_can(times, signals, args.repeats, curves)
+    ours_curves = time_mu_can(times, signals, args.repeats, load_config(None).tyre)
     steps = conditioned_steps(times, signals)
     peers = [
         (f"filterpy {kind.upper()}, {h} h", time_filterpy(kind, steps, 1, h == "compiled"))

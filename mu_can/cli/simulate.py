@@ -26,7 +26,7 @@ def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
         "simulate",
         help="generate vehicle traffic from the bench simulator",
         description=(
-            "Simulate the reference sedan (Magic Formula tyres, not the estimator's Dugoff "
+            "Simulate the reference sedan (Magic Formula tyres, not the estimator's tyre "
             "model) through a scenario and send what its ECUs would: into a log file (with "
             "the ground truth beside it as <stem>.truth.csv), or onto a python-can bus in "
             "real time."

@@ -31,10 +31,10 @@ class MuEstimator:
     The state is x = (mu_FL, mu_FR, mu_RL, mu_RR, v_y, b_ax, b_ay) — v_y only while
     ``settings.estimate_lateral_velocity``, the acceleration biases only while
     ``settings.estimate_accel_bias`` — with a random-walk process model (eq. 11) and the
-    measurement z = (a_x, a_y, r') of the 3-DOF body model driven by Dugoff tyre forces
-    (eqs. 1-10, 12), plus the biases on a_x and a_y. The biases take up what the model does
-    not explain at steady state (aerodynamic drag, rolling resistance, sensor offset, body
-    roll), which the mu states would otherwise absorb by drifting low. Every call of
+    measurement z = (a_x, a_y, r') of the 3-DOF body model driven by Dugoff tyre forces, or
+    the tyre's tabulated ones (eqs. 1-10, 12), plus the biases on a_x and a_y. The biases
+    take up what the model does not explain at steady state (sensor offset, body roll,
+    unconfigured drag), which the mu states would otherwise absorb by drifting low. Every call of
     :meth:`step` writes its results in place:
 
     - ``mu`` (4,): the estimate per wheel (a view of the filter state),

@@ -61,7 +61,7 @@ class EstimatorSettings:
     estimate_lateral_velocity: bool = True
     """True: vy is a filter state; False: vy comes from the LATERAL_VELOCITY signal."""
     estimate_accel_bias: bool = False
-    """True: a_x and a_y carry bias states (sensor offset, drag, body roll) in the filter.
+    """True: a_x and a_y carry bias states (sensor offset, body roll) in the filter.
     Off by default until the accuracy benchmark shows it pays: with it, the own-model drives
     converge a few percent high."""
     accel_bias_initial_std_mps2: float = 1.0

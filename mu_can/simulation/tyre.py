@@ -46,6 +46,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mu_can.vehicle.parameters import ForceCurve
+
 # Slots of the packed tyre array (see :meth:`MagicFormulaTyre.pack`).
 T_CX_PER_LOAD = 0
 T_CY_PER_LOAD = 1
@@ -275,7 +277,7 @@ to a locked wheel (slip 1, demand c / mu) on ice."""
 
 def rig_force_curves(
     tyre: MagicFormulaTyre, demands: tuple[float, ...] = RIG_DEMANDS
-) -> tuple[tuple[tuple[float, float], ...], tuple[tuple[float, float], ...]]:
+) -> tuple[ForceCurve, ForceCurve]:
     """The tyre's pure-slip curves as a tyre rig gives them, in the estimator's tabulated
     form (:mod:`mu_can.vehicle.force_curves`): longitudinal and lateral ``(demand, F / F_z)``
     pairs at the nominal load, mu = 1, each with its peak as a knot.
@@ -286,11 +288,10 @@ def rig_force_curves(
     tp = tyre.pack()
     fz = tyre.nominal_load_n
     curves = []
-    for stiffness, shape, curvature in (
-        (tyre.longitudinal_stiffness_per_load, tyre.shape_x, tyre.curvature_x),
-        (tyre.cornering_stiffness_per_load, tyre.shape_y, tyre.curvature_y),
+    for lateral, stiffness, shape, curvature in (
+        (False, tyre.longitudinal_stiffness_per_load, tyre.shape_x, tyre.curvature_x),
+        (True, tyre.cornering_stiffness_per_load, tyre.shape_y, tyre.curvature_y),
     ):
-        lateral = stiffness == tyre.cornering_stiffness_per_load
         peak_slip = peak_argument(shape, curvature) * shape / stiffness  # u = x / B, B = c / C
         peak = stiffness * (math.tan(peak_slip) if lateral else peak_slip)
         knots = sorted({*demands, round(peak, 6)})

@@ -31,7 +31,6 @@ from mu_can.vehicle.parameters import (
     P_CY_PER_LOAD,
     P_DRAG_HALF,
     P_FZ_NOMINAL,
-    P_HAS_CURVES,
     P_LOAD_SENS_X,
     P_LOAD_SENS_Y,
     P_MASS,
@@ -199,7 +198,7 @@ def wheel_forces(
     """Tyre forces (F_x, F_y) [N] in the wheel frame, on the configured force shape:
     Dugoff's (:func:`dugoff_forces`) or the tabulated one (:mod:`force_curves`)."""
     cx, cy = stiffnesses_per_load(p, fz_n)
-    if p[P_HAS_CURVES] == 0.0:
+    if p[P_CURVE_X] == 0.0:  # no knots: Dugoff
         return dugoff_forces(mu, fz_n, alpha_rad, kappa, cx, cy, normalised)
     fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
                                 p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
@@ -214,7 +213,7 @@ def wheel_force_sensitivity(
 ) -> tuple[float, float]:
     """d(F_x, F_y) / d mu [N] of :func:`wheel_forces`, in the wheel frame."""
     cx, cy = stiffnesses_per_load(p, fz_n)
-    if p[P_HAS_CURVES] != 0.0:
+    if p[P_CURVE_X] != 0.0:  # knots: the tabulated shape
         _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
                                       p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
                                       p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)

@@ -39,12 +39,13 @@ P_WHEEL_X = 9
 P_WHEEL_Y = 13
 P_ROLL_SHARE_FRONT = 17  # front axle's share of the lateral load transfer
 P_DRAG_HALF = 18  # rho / 2 * C_d A [kg/m]
-P_HAS_CURVES = 19  # 1: tabulated force curves (force_curves), 0: Dugoff
-P_FZ_NOMINAL = 20  # load at which the stiffnesses per load hold [N]
-P_LOAD_SENS_X = 21  # fall of the stiffness per load with the load increment [1]
-P_LOAD_SENS_Y = 22
-P_CURVE_X = 23  # packed longitudinal curve, CURVE_SIZE slots
-P_CURVE_Y = P_CURVE_X + CURVE_SIZE  # packed lateral curve
+P_FZ_NOMINAL = 19  # load at which the stiffnesses per load hold [N]
+P_LOAD_SENS_X = 20  # fall of the stiffness per load with the load increment [1]
+P_LOAD_SENS_Y = 21
+# Packed force curves, CURVE_SIZE slots each; the first slot, the knot count, is 0 without
+# curves (Dugoff's shape).
+P_CURVE_X = 22
+P_CURVE_Y = P_CURVE_X + CURVE_SIZE
 P_SIZE = P_CURVE_Y + CURVE_SIZE
 
 
@@ -168,7 +169,6 @@ def pack_parameters(vehicle: VehicleParameters, tyre: TyreParameters) -> NDArray
     p[P_WHEEL_Y : P_WHEEL_Y + 4] = (half_tf, -half_tf, half_tr, -half_tr)
     p[P_ROLL_SHARE_FRONT] = vehicle.front_roll_share
     p[P_DRAG_HALF] = 0.5 * AIR_DENSITY_KGPM3 * vehicle.drag_area_m2
-    p[P_HAS_CURVES] = 1.0 if tyre.has_curves else 0.0
     p[P_FZ_NOMINAL] = tyre.nominal_load_n
     p[P_LOAD_SENS_X] = tyre.longitudinal_load_sensitivity
     p[P_LOAD_SENS_Y] = tyre.cornering_load_sensitivity
