@@ -237,3 +237,45 @@ def test_a_stuck_yaw_rate_sensor_is_caught_as_implausible():
 def test_rejects_a_nonpositive_rate():
     with pytest.raises(ValueError, match="rate_hz"):
         MuEstimator(VEHICLE, TYRE, rate_hz=0.0)
+
+
+YAW_RATE_OFFSET_RADPS = 0.01  # 0.6 deg/s: several times what an ESC leaves uncompensated
+
+
+def straight_then_sine(t_s: float) -> float:
+    return 0.0 if t_s < 4.0 else 0.06 * math.sin(2 * math.pi * 0.5 * (t_s - 4.0))
+
+
+def drive_with_yaw_rate_offset(estimator, steer, offset_radps, duration_s=12.0):
+    """Step ``estimator`` through a drive whose yaw-rate sensor reads ``offset_radps`` high;
+    returns the learnt offset after each step."""
+    offsets = []
+    for t_ns, signals, _ in drive(np.full(4, 0.8), duration_s, steer):
+        signals = signals.copy()
+        signals[Signal.YAW_RATE] += offset_radps
+        estimator.step(t_ns, signals)
+        offsets.append(estimator.yaw_rate_offset_radps)
+    return np.array(offsets)
+
+
+def test_a_yaw_rate_offset_learnt_driving_straight_does_not_move_the_estimate():
+    clean = MuEstimator(VEHICLE, TYRE)
+    drive_with_yaw_rate_offset(clean, straight_then_sine, 0.0)
+    offset = MuEstimator(VEHICLE, TYRE)
+    offsets = drive_with_yaw_rate_offset(offset, straight_then_sine, YAW_RATE_OFFSET_RADPS)
+    # learnt within the 4 s straight, and kept while cornering
+    np.testing.assert_allclose(offsets[390:], YAW_RATE_OFFSET_RADPS,
+                               rtol=0.01)
+    np.testing.assert_allclose(offset.mu, clean.mu, atol=0.01)
+    # left in, v_y' = a_y - r v_x integrates the offset into every slip angle
+    blind = MuEstimator(VEHICLE, TYRE, EstimatorSettings(yaw_rate_offset_time_s=0.0))
+    assert np.all(drive_with_yaw_rate_offset(blind, straight_then_sine,
+                                             YAW_RATE_OFFSET_RADPS) == 0.0)
+    assert np.max(np.abs(blind.mu - clean.mu)) > 0.1
+
+
+def test_a_yaw_rate_offset_is_not_learnt_while_turning():
+    estimator = MuEstimator(VEHICLE, TYRE)
+    offsets = drive_with_yaw_rate_offset(estimator, lambda t: 0.02, YAW_RATE_OFFSET_RADPS,
+                                         duration_s=4.0)
+    assert np.all(offsets == 0.0)

@@ -84,6 +84,8 @@ signals:                           # physical input -> where it is on the bus
 #   vy_rate_m2ps3: 0.05
 #   accel_noise_mps2: 1.0              # a_x, a_y: sensor noise and tyre-model error
 #   yaw_rate_noise_radps: 0.003
+#   yaw_rate_offset_time_s: 10.0       # straight running the yaw-rate offset averages over;
+#                                      # 0: not learnt
 #   yaw_acceleration_model_error_radps2: 0.6
 #   yaw_acceleration_window_s: 0.08    # centred derivative of yaw rate; inputs lag by half
 #   min_speed_mps: 3.0

@@ -29,6 +29,7 @@ from mu_can.estimator.settings import (
     C_VY_INDEX,
     C_VY_RATE,
     C_YAW_ACCEL_MODEL_VAR,
+    C_YAW_OFFSET_SAMPLES,
     C_YAW_RATE_VAR,
 )
 from mu_can.estimator.signals import Signal
@@ -52,7 +53,15 @@ W_COUNT = 1  # samples in the ring
 W_LAST_T = 2  # time of the previous step [s]
 W_SIDESLIP_ACCEL = 3  # running mean of |a_y - v_x r| [m/s^2], the plausibility check
 W_IMPLAUSIBLE = 4  # 1 from the mean's exceeding the limit until it falls below half of it
-W_SIZE = 5
+W_YAW_OFFSET = 5  # the yaw-rate sensor's offset, averaged over straight running [rad/s]
+W_YAW_OFFSET_SAMPLES = 6  # samples in that average, up to C_YAW_OFFSET_SAMPLES
+W_SIZE = 7
+
+# Straight running, where the yaw rate is 0: road-wheel angle [rad], a_y [m/s^2] and yaw
+# rate [rad/s] all within these (the last bounds a sensor offset far beyond any real one).
+_STRAIGHT_STEER_RAD = 0.004
+_STRAIGHT_AY_MPS2 = 0.3
+_STRAIGHT_YAW_RATE_RADPS = 0.01
 
 _YAW = int(Signal.YAW_RATE)
 _DELTA = int(Signal.ROAD_WHEEL_ANGLE)
@@ -153,7 +162,8 @@ def condition_step(
         return _STALE
 
     flags = 0
-    if update_vehicle_speed(c, p, speed, dt, centre, vy, centre[_SPEED]):
+    yaw_rate = centre[_YAW] - window[W_YAW_OFFSET]
+    if update_vehicle_speed(c, p, speed, dt, centre, yaw_rate, vy, centre[_SPEED]):
         flags |= _BRIDGED
     vx = speed[V_SPEED]
     if vx < c[C_MIN_SPEED]:
@@ -162,7 +172,7 @@ def condition_step(
     yaw_acceleration, sxx = windowed_slope(ring_t, ring, _YAW)
     ax = centre[_AX]
     ay = centre[_AY]
-    yaw_rate = centre[_YAW]
+    _learn_yaw_rate_offset(c, window, centre[_DELTA], ay, centre[_YAW])
     # plausibility: a_y - v_x r is the sideslip acceleration v_y', small on any road car; a
     # stuck or failing yaw-rate or lateral sensor makes it large and lasting
     window[W_SIDESLIP_ACCEL] += (abs(ay - vx * yaw_rate) - window[W_SIDESLIP_ACCEL]) * c[
@@ -200,6 +210,26 @@ def condition_step(
         # lateral kinematics: v_y' = a_y - r v_x
         dx[vy_index] = dt * (ay - yaw_rate * vx)
     return flags
+
+
+@numba.njit(cache=True, nogil=True)
+def _learn_yaw_rate_offset(
+    c: NDArray[np.float64], window: NDArray[np.float64], delta_rad: float, ay_mps2: float,
+    yaw_rate_radps: float,
+) -> None:
+    """Average the raw yaw rate into its offset while the car runs straight.
+
+    A running mean over the first ``C_YAW_OFFSET_SAMPLES`` straight samples, an exponential
+    one of that length after them; the offset applies from the next step.
+    """
+    limit = c[C_YAW_OFFSET_SAMPLES]
+    if (limit == 0.0 or abs(delta_rad) > _STRAIGHT_STEER_RAD
+            or abs(ay_mps2) > _STRAIGHT_AY_MPS2
+            or abs(yaw_rate_radps) > _STRAIGHT_YAW_RATE_RADPS):
+        return
+    count = min(window[W_YAW_OFFSET_SAMPLES] + 1.0, limit)
+    window[W_YAW_OFFSET_SAMPLES] = count
+    window[W_YAW_OFFSET] += (yaw_rate_radps - window[W_YAW_OFFSET]) / count
 
 
 @numba.njit(cache=True, nogil=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.estimator.conditioning import W_SIZE, add_accel_bias, condition_step
+from mu_can.estimator.conditioning import W_SIZE, W_YAW_OFFSET, add_accel_bias, condition_step
 from mu_can.estimator.excitation import assess_update
 from mu_can.estimator.settings import EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
@@ -40,7 +40,8 @@ class MuEstimator:
     - ``mu`` (4,): the estimate per wheel (a view of the filter state),
     - ``std`` (4,): its one-sigma uncertainty,
     - ``status``: the :class:`~mu_can.estimator.status.Status` bits of the step,
-    - ``vx_mps``, ``vy_mps``: the speeds the model used.
+    - ``vx_mps``, ``vy_mps``: the speeds the model used,
+    - ``yaw_rate_offset_radps``: the yaw-rate sensor's offset, learnt while driving straight.
 
     Parameters
     ----------
@@ -146,6 +147,12 @@ class MuEstimator:
         if self._vy_index >= 0:
             return float(self.filter.x[self._vy_index])
         return float(self._u[U_VY])
+
+    @property
+    def yaw_rate_offset_radps(self) -> float:
+        """Offset of the yaw-rate sensor learnt on straight running, taken off its reading
+        [rad/s]."""
+        return float(self._window[W_YAW_OFFSET])
 
     def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
         """Advance the estimate to time ``t_ns`` with the inputs of this step.

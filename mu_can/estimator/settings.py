@@ -35,7 +35,8 @@ C_NORMALISED = 18  # 1: the paper's normalised Dugoff form, 0: the exact one
 C_MU_MAX = 19
 C_PLAUSIBILITY_LIMIT = 20
 C_PLAUSIBILITY_GAIN = 21
-C_SIZE = 22
+C_YAW_OFFSET_SAMPLES = 22  # straight-running samples the yaw-rate offset averages over
+C_SIZE = 23
 
 _DRIVEN_AXLE_CODE = {"front": 0.0, "rear": 1.0, "all": 2.0}
 
@@ -73,6 +74,10 @@ class EstimatorSettings:
     accel_noise_mps2: float = 1.0
     """a_x, a_y: sensor noise and tyre-model error together [m/s^2]."""
     yaw_rate_noise_radps: float = 0.003
+    yaw_rate_offset_time_s: float = 10.0
+    """Straight running over which the yaw-rate offset is averaged [s]; 0: not learnt.
+    Driving straight, the yaw rate is 0 and the sensor reads its offset; left in, the
+    offset integrates into v_y (v_y' = a_y - r v_x) and from there into every slip angle."""
     yaw_acceleration_model_error_radps2: float = 0.6
     yaw_acceleration_window_s: float = 0.08
     """Length of the centred least-squares derivative of yaw rate; inputs lag by half of it."""
@@ -174,6 +179,7 @@ def pack_settings(
     c[C_MU_MAX] = settings.mu_max
     c[C_PLAUSIBILITY_LIMIT] = settings.plausibility_limit_mps2
     c[C_PLAUSIBILITY_GAIN] = min(1.0, 1.0 / (settings.plausibility_window_s * rate_hz))
+    c[C_YAW_OFFSET_SAMPLES] = round(settings.yaw_rate_offset_time_s * rate_hz)
     # information per step whose accumulation over excitation_time_s gives excitation_std
     c[C_INFORMATION_MIN] = 1.0 / (
         settings.excitation_std**2 * settings.excitation_time_s * rate_hz

@@ -68,16 +68,17 @@ def update_vehicle_speed(
     state: NDArray[np.float64],
     dt_s: float,
     signals: NDArray[np.float64],
+    yaw_rate: float,
     vy_mps: float,
     speed_signal_mps: float,
 ) -> bool:
     """Advance the v_x observer by one step; returns True when the wheels were not used.
 
-    ``signals`` holds the wheel speeds [m/s] in slots 0-3, road-wheel angle, yaw rate and
-    a_x in slots 4-6 (:class:`mu_can.estimator.signals.Signal`).
+    ``signals`` holds the wheel speeds [m/s] in slots 0-3, road-wheel angle in slot 4 and
+    a_x in slot 6 (:class:`mu_can.estimator.signals.Signal`); ``yaw_rate`` [rad/s] is
+    slot 5 with the sensor's offset taken off.
     """
     delta = signals[4]
-    yaw_rate = signals[5]
     ax = signals[6]
     if math.isfinite(speed_signal_mps):
         reference = speed_signal_mps
