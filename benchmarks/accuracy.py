@@ -5,6 +5,7 @@ Run from the repository root::
     python -m benchmarks.accuracy            # the grid: 8 scenarios x 2 scalings x 3 x 2
     python -m benchmarks.accuracy --quick    # the default cell (ckf, exact), both scalings
     python -m benchmarks.accuracy --scenario paper_wet --method ukf --plots plots/ --jobs 2
+    python -m benchmarks.accuracy --quick --seeds 6 --jobs 2   # spread over sensor draws
 
 Every scenario x friction scaling (peak, similar) is simulated once with
 ``mu-can simulate --out <tmp>/x.log`` (log + ``x.truth.csv``), then replayed for every filter
@@ -14,7 +15,10 @@ method (ckf, ukf, ekf) x tyre-model form (exact, normalised) with
 default, or ``--config``) with ``filter: {method, model}`` set and every other key kept. The
 tables are scored by :mod:`mu_can.evaluation` (definitions there) and printed as one table,
 with the paper's figures above it. ``--plots DIR`` writes a PNG per run when matplotlib is
-importable. The exit code is 0 whatever the goals say (it is a measurement, not a test).
+importable. ``--seeds N`` repeats the grid over N simulator seeds (sensor noise, the
+sensors' biases, traffic jitter) and prints, per cell, the median and worst over the seeds
+and how many of them meet every goal: one seed's figures can be luckier than the car's. The
+exit code is 0 whatever the goals say (it is a measurement, not a test).
 """
 
 from __future__ import annotations
@@ -219,6 +223,54 @@ def format_table(results: Sequence[CellResult], show_paper: bool = True) -> list
     return lines
 
 
+_SEED_COLUMNS = (
+    ("scenario", 18), ("scaling", 7), ("method", 6), ("model", 10), ("settle med", 10),
+    ("worst", 6), ("ss err% med", 11), ("worst", 6), ("cov% min", 8), ("cw% max", 7),
+    ("goals met", 9),
+)
+
+
+def _seed_row(values: Sequence[str]) -> str:
+    return "  ".join(v.rjust(w) if i >= 4 else v.ljust(w)
+                     for i, (v, (_, w)) in enumerate(zip(values, _SEED_COLUMNS, strict=True)))
+
+
+def _median(values: Sequence[float]) -> float:
+    """Median that keeps inf (never settled) as the largest value; NaN if none is a number."""
+    ordered = sorted(v for v in values if not math.isnan(v))
+    if not ordered:
+        return math.nan
+    mid = len(ordered) // 2
+    if len(ordered) % 2:
+        return ordered[mid]
+    low, high = ordered[mid - 1], ordered[mid]
+    return high if math.isinf(high) else 0.5 * (low + high)
+
+
+def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
+    """One row per cell over the seeds' results (``runs[k]`` the grid of seed k, cells in
+    the same order): median and worst settling and steady-state error, the lowest coverage,
+    the highest confidently-wrong rate and the seeds that meet every goal."""
+    header = [name for name, _ in _SEED_COLUMNS]
+    lines = [_seed_row(header), "-" * len(_seed_row(header))]
+    for per_seed in zip(*runs, strict=True):
+        cell = per_seed[0].cell
+        scores = [r.score for r in per_seed if r.score is not None]
+        settle = [s.worst_settle() for s in scores]
+        steady = [100 * s.worst("steady_error") for s in scores]
+        coverage = [100 * min(w.coverage for w in s.wheels) for s in scores]
+        wrong = [100 * max(w.confidently_wrong for w in s.wheels) for s in scores]
+        met = sum(1 for r in per_seed if r.score is not None and all(g.met for g in r.goals))
+        lines.append(_seed_row([
+            cell.scenario, cell.scaling, cell.method, cell.model,
+            _s(_median(settle)), _s(max(settle, default=math.nan)),
+            _s(_median(steady)), _s(max(steady, default=math.nan)),
+            _s(min(coverage, default=math.nan), 0), _s(max(wrong, default=math.nan)),
+            f"{met}/{len(per_seed)}",
+        ]))
+    return lines
+
+
 LEGEND = """\
 settle s: worst wheel, from its first physical excitation (truth util >= {util:g}) to staying within
 +-5 % of the truth (never: outside at the end); resettle: the same after mu_step's change.
@@ -249,6 +301,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="shorten/stretch every scenario to S seconds (default: its own)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    parser.add_argument("--seeds", type=int, default=1, metavar="N",
+                        help="run the grid for N seeds from --seed on and print the median "
+                        "and worst over them (default 1)")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
                         help="write a PNG per run into DIR (needs matplotlib)")
     parser.add_argument("--jobs", type=int, default=1, metavar="N",
@@ -312,27 +367,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not available():
             print("--plots: matplotlib is not installed (pip install matplotlib); no plots")
             plots = None
+    seeds = range(args.seed, args.seed + max(1, args.seeds))
     started = time.perf_counter()
+    runs: list[list[CellResult]] = []
+    sim_s = 0.0
     with contextlib.ExitStack() as stack:
         if args.keep is not None:
             args.keep.mkdir(parents=True, exist_ok=True)
             directory = args.keep
         else:
             directory = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="mu_acc_")))
-        results, sim_s = run_grid(cells, directory, base_config=args.config, seed=args.seed,
-                                  duration_s=args.duration, plots=plots, jobs=max(1, args.jobs),
-                                  util_threshold=args.excitation_util,
-                                  bench_tyre=args.bench_tyre)
+        for seed in seeds:
+            seed_directory = directory if len(seeds) == 1 else directory / f"seed{seed}"
+            seed_directory.mkdir(exist_ok=True)
+            seed_plots = plots if plots is None or len(seeds) == 1 else plots / f"seed{seed}"
+            results, seconds = run_grid(
+                cells, seed_directory, base_config=args.config, seed=seed,
+                duration_s=args.duration, plots=seed_plots, jobs=max(1, args.jobs),
+                util_threshold=args.excitation_util, bench_tyre=args.bench_tyre)
+            runs.append(results)
+            sim_s += seconds
     wall = time.perf_counter() - started
-    for line in format_table(results):
+    every = [r for results in runs for r in results]
+    lines = format_table(every) if len(runs) == 1 else format_seed_summary(runs)
+    for line in lines:
         print(line)
     print()
     print(LEGEND.format(util=args.excitation_util))
-    met = sum(1 for r in results if r.score is not None and all(g.met for g in r.goals))
-    print(f"\n{len(results)} runs, {met} meet every goal; {len(cells)} replays of "
-          f"{len({(c.scenario, c.scaling) for c in cells})} simulated drives in "
-          f"{wall:.1f} s wall ({sim_s:.1f} s simulating, {args.jobs} job(s), "
-          f"{sum(r.seconds for r in results):.1f} s replay+score summed over runs)")
+    met = sum(1 for r in every if r.score is not None and all(g.met for g in r.goals))
+    print(f"\n{len(every)} runs ({len(runs)} seed(s)), {met} meet every goal; {len(every)} "
+          f"replays of {len(runs) * len({(c.scenario, c.scaling) for c in cells})} simulated "
+          f"drives in {wall:.1f} s wall ({sim_s:.1f} s simulating, {args.jobs} job(s), "
+          f"{sum(r.seconds for r in every):.1f} s replay+score summed over runs)")
     if plots is not None:
         print(f"plots: {sum(1 for r in results if r.plot)} PNG in {plots}")
     return 0
