@@ -43,6 +43,9 @@ VEHICLE = VehicleParameters()
 TYRE = TyreParameters()
 RATE_HZ = 100.0
 
+ConditionedStep = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""(u, z, R, Q, dx) of one step that made a measurement update."""
+
 
 def record_drive(duration_s: float) -> tuple[list[int], list[np.ndarray]]:
     """Signals of a growing sine steer at mu 0.7 that takes the tyres near their limit."""
@@ -70,10 +73,10 @@ def time_mu_can(times: list[int], signals: list[np.ndarray], repeats: int,
     return np.array(samples) / 1e3
 
 
-def conditioned_steps(times: list[int], signals: list[np.ndarray]) -> list[tuple]:
+def conditioned_steps(times: list[int], signals: list[np.ndarray]) -> list[ConditionedStep]:
     """(u, z, R, Q, dx) of every step that made a measurement update, as mu_can made them."""
     estimator = MuEstimator(VEHICLE, TYRE, EstimatorSettings(), RATE_HZ)
-    steps = []
+    steps: list[ConditionedStep] = []
     no_update = Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP
     for t_ns, s in zip(times, signals, strict=True):
         if not estimator.step(t_ns, s) & no_update:
@@ -83,7 +86,8 @@ def conditioned_steps(times: list[int], signals: list[np.ndarray]) -> list[tuple
     return steps
 
 
-def time_filterpy(kind: str, steps: list[tuple], repeats: int, compiled_h: bool) -> np.ndarray:
+def time_filterpy(kind: str, steps: list[ConditionedStep], repeats: int, compiled_h: bool
+                  ) -> np.ndarray:
     """Per-step wall time [us] of filterpy's predict + update on the same conditioned steps."""
     p = pack_parameters(VEHICLE, TYRE)
     point = np.zeros((1, 5))
@@ -93,14 +97,14 @@ def time_filterpy(kind: str, steps: list[tuple], repeats: int, compiled_h: bool)
     def hx_compiled(x: np.ndarray) -> np.ndarray:
         point[0] = x
         measure_points(point, p, current["u"], False, 4, z_point)
-        return z_point[0].copy()
+        return z_point[0, :].copy()
 
     def hx_numpy(x: np.ndarray) -> np.ndarray:
         u = current["u"]
         return numpy_model.measure_at_loads(
             VEHICLE, TYRE, x[None, :], u[U_VX], u[U_YAW_RATE], u[U_ROAD_WHEEL_ANGLE],
             u[U_WHEEL_SPEED : U_WHEEL_SPEED + 4], u[U_FZ : U_FZ + 4],
-        )[0]
+        )[0, :]
 
     hx = hx_compiled if compiled_h else hx_numpy
 

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mu_can.busio import Frame
 from mu_can.config import load_config
 from mu_can.daemon import Daemon, StepRecord
 from mu_can.daemon.realtime import setup_realtime
@@ -70,7 +71,7 @@ class StepLog:
             self.count = k + 1
 
 
-def measure(rate_hz: float, duration_s: float, frames: list) -> dict[str, float]:
+def measure(rate_hz: float, duration_s: float, frames: list[Frame]) -> dict[str, float]:
     """Run the daemon at ``rate_hz`` for ``duration_s`` [s] under ``frames``; the figures."""
     channel = channel_name()
     with tempfile.TemporaryDirectory() as folder:

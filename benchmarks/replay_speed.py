@@ -19,7 +19,9 @@ import argparse
 import math
 import tempfile
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import cast
 
 import can
 import cantools
@@ -68,6 +70,11 @@ def replay_baseline(log: Path) -> float:
     config = load_config(None)
     vehicle, tyre = config.vehicle, config.tyre
     db = cantools.database.load_file(REFERENCE_DBC)
+    assert isinstance(db, cantools.database.can.Database)  # a .dbc file loads as one
+    # cantools decodes any bytes-like data (python-can's is a bytearray) and, the DBC having no
+    # container messages, returns one dict per frame: its annotations can say neither. Its
+    # values are numbers but for the SNA choices, which the drive never sends.
+    decode = cast(Callable[[int, bytearray], Mapping[str, float]], db.decode_message)
     latest: dict[str, float] = {}
     ckf = CubatureKalmanFilter(dim_x=4, dim_z=3, dt=1 / RATE_HZ,
                                hx=lambda x: x, fx=lambda x, dt: x)
@@ -88,9 +95,11 @@ def replay_baseline(log: Path) -> float:
             ax, ay = latest["ACCEL_X"], latest["ACCEL_Y"]
             vx = float(ws[2:].mean())
 
-            def hx(x: np.ndarray, vx=vx, yaw_rate=yaw_rate, delta=delta, ws=ws, ax=ax, ay=ay):
+            def hx(x: np.ndarray, vx: float = vx, yaw_rate: float = yaw_rate,
+                   delta: float = delta, ws: np.ndarray = ws, ax: float = ax, ay: float = ay
+                   ) -> np.ndarray:
                 return numpy_model.measure(vehicle, tyre, x.ravel()[None, :], vx, yaw_rate,
-                                           delta, ws, ax, ay)[0]
+                                           delta, ws, ax, ay)[0, :]
 
             ckf.hx = hx
             ckf.predict()
@@ -99,7 +108,7 @@ def replay_baseline(log: Path) -> float:
             previous_yaw_rate = yaw_rate
             next_step += period_s
         try:
-            latest.update(db.decode_message(message.arbitration_id, message.data))
+            latest.update(decode(message.arbitration_id, message.data))
         except KeyError:
             continue
     return time.process_time() - start

@@ -59,8 +59,8 @@ class StepTimer:
         return status
 
 
-class _Discard(io.TextIOBase):
-    """A text sink that keeps nothing."""
+class _Discard(io.StringIO):
+    """A text stream that keeps nothing."""
 
     def write(self, text: str) -> int:
         return len(text)

@@ -5,14 +5,17 @@ from __future__ import annotations
 import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Generic, TypeVar, cast
 
 import can
 
 from mu_can.busio import Frame
 from mu_can.config import default_config_path
 from mu_can.decoding import REFERENCE_DBC
+
+T = TypeVar("T")
 
 
 def channel_name() -> str:
@@ -33,14 +36,14 @@ def write_config(folder: Path, channel: str, rate_hz: float = 100, name: str = "
     return path
 
 
-class Thread(threading.Thread):
+class Thread(threading.Thread, Generic[T]):
     """A thread that keeps the exception of its target for the test to re-raise."""
 
-    def __init__(self, target, name: str) -> None:
+    def __init__(self, target: Callable[[], T], name: str) -> None:
         super().__init__(name=name, daemon=True)
         self._target_fn = target
         self.error: BaseException | None = None
-        self.result = None
+        self.result: T | None = None
 
     def run(self) -> None:
         try:
@@ -48,16 +51,16 @@ class Thread(threading.Thread):
         except BaseException as error:  # handed to the test by check()
             self.error = error
 
-    def check(self, timeout_s: float = 3.0):
+    def check(self, timeout_s: float = 3.0) -> T:
         self.join(timeout_s)
         assert not self.is_alive(), f"{self.name} did not stop"
         if self.error is not None:
             raise self.error
-        return self.result
+        return cast(T, self.result)  # the target returned it
 
 
 def play(channel: str, frames: Sequence[Frame], stop: threading.Event,
-         repeat: bool = False, sent_ids: dict[tuple[int, bool], int] | None = None) -> Thread:
+         repeat: bool = False, sent_ids: dict[tuple[int, bool], int] | None = None) -> Thread[int]:
     """Send ``frames`` on ``channel`` at their own timestamps, in real time, from a thread.
 
     ``sent_ids``, if given, counts the frames sent per ``(arbitration_id, is_extended_id)``.

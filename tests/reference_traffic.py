@@ -74,8 +74,8 @@ def reference_frames(
                                 bytes(data), False, False, False, "can0"))
         for k in range(other_ids):
             if rng.random() < 0.5:
-                data = bytes(rng.getrandbits(8) for _ in range(8))
+                payload = bytes(rng.getrandbits(8) for _ in range(8))
                 frames.append(Frame(start_ns + t_ns + 100_000 * k, 0x300 + k, k % 5 == 4,
-                                    data, False, False, False, "can0"))
+                                    payload, False, False, False, "can0"))
     frames.sort(key=lambda f: f.t_ns)
     return frames

@@ -16,6 +16,7 @@ from can.interfaces.virtual import VirtualBus
 
 from mu_can.config import load_config
 from mu_can.daemon import Daemon, SdNotifier, StepRecord
+from mu_can.daemon.health import Counters
 from mu_can.decoding import OUTPUT_DBC
 from mu_can.estimator.status import Status
 from tests.daemon_support import Thread, channel_name, play, write_config
@@ -40,7 +41,7 @@ def drive_frames():
     return reference_frames(np.full(4, MU), 7.0, sine_steer(0.1, 0.5), other_ids=4)
 
 
-def start(daemon: Daemon) -> Thread:
+def start(daemon: Daemon) -> Thread[Counters]:
     thread = Thread(daemon.run, "daemon")
     thread.start()
     return thread

@@ -7,6 +7,8 @@ wheel-centre velocity vector, the yaw moment as the cross product r x F.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline
@@ -89,7 +91,7 @@ def dugoff(
     return fx, fy
 
 
-def _curve(points: tuple[tuple[float, float], ...]) -> CubicHermiteSpline:
+def _curve(points: tuple[tuple[float, float], ...]) -> Callable[[Array], Array]:
     """The tabulated curve through the origin, flat beyond its last knot."""
     packed = pack_curve(points)
     n = int(packed[0])
@@ -108,6 +110,7 @@ def curve_tyre(
     if normalised:
         fx1, fy1 = curve_tyre(np.ones_like(mu), fz, alpha, kappa, t, normalised=False)
         return mu * fx1, mu * fy1
+    assert t.longitudinal_curve is not None and t.lateral_curve is not None  # has_curves
     c_x, c_y = stiffnesses(t, fz)
     kappa_iso = np.where(kappa > 0, kappa / (1 - kappa), kappa)
     with np.errstate(divide="ignore", invalid="ignore"):
