@@ -51,11 +51,13 @@ def drive(
     vehicle: VehicleParameters | None = None,
     tyre: TyreParameters | None = None,
     substeps: int = 10,
+    normalised: bool = False,
 ) -> Iterator[tuple[int, NDArray[np.float64], NDArray[np.float64]]]:
     """Yield ``(t_ns, signals, truth)`` per step; truth is (vx, vy, r).
 
     ``slip(t)`` is the slip ratio (SAE, (omega R - v) / v): when driving (> 0) of the front,
-    driven, wheels; when braking (< 0) of all four.
+    driven, wheels; when braking (< 0) of all four. ``normalised`` drives the tyres on the
+    model's normalised form (the whole force curve scales with mu) instead of the exact one.
     """
     p = pack_parameters(vehicle or VehicleParameters(), tyre or TyreParameters())
     mu_point = np.array([[*mu, 0.0]])
@@ -82,7 +84,7 @@ def drive(
             # loads from the accelerations of the previous substep (quasi-static transfer)
             u[U_FZ : U_FZ + 4] = vertical_loads(p, ax, ay)
             mu_point[0, 4] = vy
-            measure_points(mu_point, p, u, False, 4, z)
+            measure_points(mu_point, p, u, normalised, 4, z)
             ax, ay, r_dot = z[0]
             vx += dt * (ax + r * vy)
             vy += dt * (ay - r * vx)

@@ -9,7 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status
+from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status, make_estimator
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NOT_EXCITED_ANY
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
@@ -141,11 +141,11 @@ def test_time_gap_restarts_the_input_window():
     assert estimator.step(t_ns - 10**9, signals) & Status.WARMING_UP  # time went backwards
 
 
-@pytest.mark.parametrize("model", ["exact", "normalised"])
+@pytest.mark.parametrize("model", ["exact", "normalised", "auto"])
 def test_replay_is_bit_for_bit(model):
     runs = []
     for _ in range(2):
-        estimator = MuEstimator(VEHICLE, TYRE, EstimatorSettings(model=model))
+        estimator = make_estimator(VEHICLE, TYRE, EstimatorSettings(model=model))
         out = []
         for t_ns, signals, _ in drive(np.full(4, 0.6), 3.0, sine_steer(0.06, 0.5)):
             status = estimator.step(t_ns, signals)
@@ -155,8 +155,9 @@ def test_replay_is_bit_for_bit(model):
     assert np.all(np.isfinite(runs[0]))
 
 
-def test_step_allocates_nothing():
-    estimator = MuEstimator(VEHICLE, TYRE)
+@pytest.mark.parametrize("model", ["exact", "auto"])
+def test_step_allocates_nothing(model):
+    estimator = make_estimator(VEHICLE, TYRE, EstimatorSettings(model=model))
     recorded = [s.copy() for _, s, _ in drive(np.full(4, 0.6), 4.0, sine_steer(0.06, 0.5))]
     period_ns = 10_000_000
     n = len(recorded)
@@ -184,8 +185,9 @@ def test_step_allocates_nothing():
     assert long <= short <= 256
 
 
-def test_absurd_inputs_never_escape_as_exceptions_or_nan():
-    estimator = MuEstimator(VEHICLE, TYRE)
+@pytest.mark.parametrize("model", ["exact", "auto"])
+def test_absurd_inputs_never_escape_as_exceptions_or_nan(model):
+    estimator = make_estimator(VEHICLE, TYRE, EstimatorSettings(model=model))
     seen = 0
     for k, (t_ns, signals, _) in enumerate(drive(np.full(4, 0.6), 4.0, sine_steer(0.06, 0.5))):
         if 200 <= k < 220:

@@ -14,7 +14,12 @@ from mu_can.decoding.bindings import SignalBinding
 from mu_can.decoding.decoder import SignalDecoder
 from mu_can.decoding.e2e import E2ESettings
 from mu_can.encoding.encoder import EstimateEncoder
-from mu_can.estimator import EstimatorSettings, MuEstimator
+from mu_can.estimator import (
+    EstimatorSettings,
+    MuEstimator,
+    MultipleModelEstimator,
+    make_estimator,
+)
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 
 SYSTEM_CONFIG_PATH = Path("/etc/mu-can/mu-can.yaml")
@@ -103,9 +108,9 @@ class Config:
         """
         return EstimateEncoder(self.database)
 
-    def make_estimator(self) -> MuEstimator:
+    def make_estimator(self) -> MuEstimator | MultipleModelEstimator:
         """Build a fresh estimator running at :attr:`rate_hz`."""
-        return MuEstimator(self.vehicle, self.tyre, self.estimator, self.rate_hz)
+        return make_estimator(self.vehicle, self.tyre, self.estimator, self.rate_hz)
 
     @property
     def output_frame_keys(self) -> frozenset[tuple[int, bool]]:

@@ -48,7 +48,7 @@ class MuEstimator:
     vehicle, tyre
         Physical parameters of the car.
     settings
-        Filter method, tyre-model form and tuning.
+        Filter method, tyre-model form (exact or normalised) and tuning.
     rate_hz
         The rate at which :meth:`step` will be called [Hz].
     """
@@ -63,6 +63,11 @@ class MuEstimator:
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be positive, not {rate_hz!r}")
         self.settings = settings = settings or EstimatorSettings()
+        if settings.model == "auto":
+            raise ValueError(
+                "model auto runs both tyre-model forms: build it with make_estimator() or "
+                "MultipleModelEstimator"
+            )
         self.rate_hz = rate_hz
         self._normalised = settings.model == "normalised"
         self._p = pack_parameters(vehicle, tyre)

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 FilterMethod = Literal["ckf", "ukf", "ekf"]
-TyreModelForm = Literal["exact", "normalised"]
+TyreModelForm = Literal["exact", "normalised", "auto"]
 
 # Slots of the packed settings array read by the conditioning kernels.
 C_RATE_HZ = 0
@@ -51,6 +51,10 @@ class EstimatorSettings:
 
     method: FilterMethod = "ckf"
     model: TyreModelForm = "exact"
+    """exact: only the peak friction follows the road (the stiffness is the tyre's own);
+    normalised: the whole force curve scales with mu (eq. 4); auto: both side by side, the
+    estimate of the form the tyre's near-limit measurements favour
+    (:class:`~mu_can.estimator.multiple_model.MultipleModelEstimator`)."""
     mu_initial: float = 0.8
     mu_initial_std: float = 0.25
     mu_min: float = 0.05
@@ -103,6 +107,12 @@ class EstimatorSettings:
     acceleration cannot both be right: that is the sideslip acceleration v_y', which no
     road car sustains at this level (INPUTS_IMPLAUSIBLE, until the mean is back below half)."""
     plausibility_window_s: float = 0.5
+    form_prior_log_odds: float = 5.0
+    """With model auto: the log-likelihood by which the near-limit measurements must favour
+    the normalised form before it is as probable as the exact one (the physical case)."""
+    form_evidence_limit: float = 20.0
+    """With model auto: the largest log-likelihood ratio either form can bank, so that the
+    other can win the car back within a few seconds near the limit when the road changes."""
     ukf_alpha: float = 1.0
     ukf_beta: float = 2.0
     ukf_kappa: float = 0.0
@@ -110,8 +120,8 @@ class EstimatorSettings:
     def __post_init__(self) -> None:
         if self.method not in ("ckf", "ukf", "ekf"):
             raise ValueError(f"method must be ckf, ukf or ekf, not {self.method!r}")
-        if self.model not in ("exact", "normalised"):
-            raise ValueError(f"model must be exact or normalised, not {self.model!r}")
+        if self.model not in ("exact", "normalised", "auto"):
+            raise ValueError(f"model must be exact, normalised or auto, not {self.model!r}")
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, float | int) and not isinstance(value, bool):
@@ -126,7 +136,7 @@ class EstimatorSettings:
                      "excitation_time_s", "yaw_acceleration_window_s", "vy_initial_std_mps",
                      "accel_bias_initial_std_mps2", "divergence_nis_limit",
                      "divergence_window_s", "plausibility_limit_mps2",
-                     "plausibility_window_s"):
+                     "plausibility_window_s", "form_evidence_limit"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive")
 

@@ -1,0 +1,160 @@
+"""Both tyre-model forms side by side, weighed by how well each explains the tyre near its limit.
+
+Whether the whole force curve scales with mu (the normalised form, eq. 4) or only its peak
+does (the exact form) is a property of tyre and road the car cannot be told in advance.
+Under the wrong form the estimate is biased by tens of percent; the two forms differ in what
+they predict only where a tyre is near its limit, and there the measurements tell them apart.
+A multiple-model estimator (Magill's adaptive estimator, with two models) runs one
+:class:`~mu_can.estimator.mu_estimator.MuEstimator` per form on the same inputs and banks
+the log-likelihood ratio of their innovations, ln N(nu_n; 0, S_n) - ln N(nu_e; 0, S_e), on
+the steps where the exact form counts some tyre as excited. Elsewhere it banks nothing: at
+low slip the normalised form's mu rests on the stiffness alone, and the noise in the slip
+biases that fit (errors in variables), so its likelihood there is no evidence.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from mu_can.estimator.mu_estimator import MuEstimator
+from mu_can.estimator.settings import EstimatorSettings
+from mu_can.estimator.status import NOT_EXCITED_ANY, Status
+from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
+
+_NO_UPDATE = int(
+    Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP | Status.INPUTS_IMPLAUSIBLE
+    | Status.FILTER_RESET
+)
+_NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
+_FILTER_RESET = int(Status.FILTER_RESET)
+
+
+@numba.njit(cache=True, nogil=True)
+def innovation_log_likelihood(nis: float, innovation_covariance: NDArray[np.float64]) -> float:
+    """ln N(nu; 0, S) up to the constant shared by both forms: -(nu' S^-1 nu + ln det S) / 2.
+
+    ``nis`` is nu' S^-1 nu; S is 3 x 3 (the measurement a_x, a_y, r').
+    """
+    s = innovation_covariance
+    det = (s[0, 0] * (s[1, 1] * s[2, 2] - s[1, 2] * s[2, 1])
+           - s[0, 1] * (s[1, 0] * s[2, 2] - s[1, 2] * s[2, 0])
+           + s[0, 2] * (s[1, 0] * s[2, 1] - s[1, 1] * s[2, 0]))
+    return -0.5 * (nis + math.log(det))
+
+
+@numba.njit(cache=True, nogil=True)
+def mix_estimates(
+    weight: float,
+    mu_a: NDArray[np.float64],
+    std_a: NDArray[np.float64],
+    mu_b: NDArray[np.float64],
+    std_b: NDArray[np.float64],
+    mu_out: NDArray[np.float64],
+    std_out: NDArray[np.float64],
+) -> None:
+    """Mean and std of the mixture (1 - weight) N(mu_a, std_a^2) + weight N(mu_b, std_b^2),
+    per wheel: the spread between the two means is part of the uncertainty."""
+    for w in range(mu_out.shape[0]):
+        mean = (1.0 - weight) * mu_a[w] + weight * mu_b[w]
+        da = mu_a[w] - mean
+        db = mu_b[w] - mean
+        variance = ((1.0 - weight) * (std_a[w] ** 2 + da * da)
+                    + weight * (std_b[w] ** 2 + db * db))
+        mu_out[w] = mean
+        std_out[w] = math.sqrt(variance)
+
+
+class MultipleModelEstimator:
+    """The exact and the normalised tyre-model form side by side (module docstring).
+
+    Same interface as :class:`~mu_can.estimator.mu_estimator.MuEstimator`: each
+    :meth:`step` writes ``mu`` and ``std`` (the mixture of the two forms' estimates by
+    their probabilities), ``status`` (that of the more probable form) and
+    ``normalised_probability``. The prior favours the exact form, the physical case, by
+    ``settings.form_prior_log_odds``; the banked evidence is bounded by
+    ``settings.form_evidence_limit``.
+    """
+
+    def __init__(
+        self,
+        vehicle: VehicleParameters,
+        tyre: TyreParameters,
+        settings: EstimatorSettings | None = None,
+        rate_hz: float = 100.0,
+    ) -> None:
+        self.settings = settings = settings or EstimatorSettings(model="auto")
+        if settings.model != "auto":
+            raise ValueError(f"MultipleModelEstimator runs model auto, not {settings.model!r}")
+        self.rate_hz = rate_hz
+        self.exact = MuEstimator(vehicle, tyre, dataclasses.replace(settings, model="exact"),
+                                 rate_hz)
+        self.normalised = MuEstimator(
+            vehicle, tyre, dataclasses.replace(settings, model="normalised"), rate_hz
+        )
+        self._prior = settings.form_prior_log_odds
+        self._limit = settings.form_evidence_limit
+        self.evidence = 0.0
+        """Banked ln-likelihood ratio, normalised over exact, within +-form_evidence_limit."""
+        self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior))
+        self.mu = np.empty(4)
+        self.std = np.empty(4)
+        self.status = self.exact.status
+        self._mix()
+
+    @property
+    def vx_mps(self) -> float:
+        """Vehicle speed over ground used by the model in the last step [m/s]."""
+        return self.exact.vx_mps
+
+    @property
+    def vy_mps(self) -> float:
+        """Lateral speed of the CG of the more probable form in the last step [m/s]."""
+        return self._likely().vy_mps
+
+    @property
+    def yaw_rate_offset_radps(self) -> float:
+        """Offset of the yaw-rate sensor learnt on straight running [rad/s]."""
+        return self.exact.yaw_rate_offset_radps
+
+    def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
+        """Advance both forms to ``t_ns`` with the inputs of this step; see
+        :meth:`MuEstimator.step <mu_can.estimator.mu_estimator.MuEstimator.step>`."""
+        exact_status = self.exact.step(t_ns, signals)
+        normalised_status = self.normalised.step(t_ns, signals)
+        updated = not (exact_status | normalised_status) & _NO_UPDATE
+        if updated and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
+            e = self.exact.filter
+            n = self.normalised.filter
+            gain = (innovation_log_likelihood(n.nis, n.innovation_covariance)
+                    - innovation_log_likelihood(e.nis, e.innovation_covariance))
+            self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
+            self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
+        self._mix()
+        status = exact_status if self.normalised_probability < 0.5 else normalised_status
+        # a restart of either form is worth knowing
+        self.status = status | (exact_status | normalised_status) & _FILTER_RESET
+        return self.status
+
+    def _likely(self) -> MuEstimator:
+        return self.exact if self.normalised_probability < 0.5 else self.normalised
+
+    def _mix(self) -> None:
+        mix_estimates(self.normalised_probability, self.exact.mu, self.exact.std,
+                      self.normalised.mu, self.normalised.std, self.mu, self.std)
+
+
+def make_estimator(
+    vehicle: VehicleParameters,
+    tyre: TyreParameters,
+    settings: EstimatorSettings | None = None,
+    rate_hz: float = 100.0,
+) -> MuEstimator | MultipleModelEstimator:
+    """The estimator ``settings.model`` asks for: one form, or both with model auto."""
+    if settings is not None and settings.model == "auto":
+        return MultipleModelEstimator(vehicle, tyre, settings, rate_hz)
+    return MuEstimator(vehicle, tyre, settings, rate_hz)
