@@ -22,7 +22,7 @@ from mu_can.config import (
 from mu_can.decoding import REFERENCE_BINDINGS, REFERENCE_DBC, CanLayerError, DbcError
 from mu_can.decoding.e2e import E2EConfig, E2EProfile, E2ESettings
 from mu_can.errors import MuCanError
-from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status
+from mu_can.estimator import EstimatorSettings, MultipleModelEstimator, Signal, Status
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.simulation.plant import PlantParameters
 from mu_can.simulation.tyre import MagicFormulaTyre, rig_force_curves
@@ -78,7 +78,8 @@ def test_default_config_is_the_interface_example() -> None:
                               rig_force_curves(bench_tyre), strict=True):
         np.testing.assert_allclose(written, swept, atol=5e-5)
     assert config.bindings == REFERENCE_BINDINGS
-    assert config.estimator == EstimatorSettings()
+    # both tyre-model forms: the road decides between them (the key's default is exact)
+    assert config.estimator == EstimatorSettings(model="auto")
     assert config.e2e == E2ESettings()
     assert config.output == OutputSettings()
     assert config.output_frame_keys == {(0x6A0, False), (0x6A1, False), (0x6A2, False)}
@@ -124,7 +125,7 @@ def test_make_decoder_and_encoder_of_the_default() -> None:
 def test_make_estimator_returns_a_working_estimator() -> None:
     config = load_config(None)
     estimator = config.make_estimator()
-    assert isinstance(estimator, MuEstimator)
+    assert isinstance(estimator, MultipleModelEstimator)  # the default config's model: auto
     assert estimator.rate_hz == config.rate_hz
     signals = np.zeros(N_SIGNALS)
     signals[: Signal.WHEEL_SPEED_RR + 1] = 20.0

@@ -20,6 +20,12 @@ _SI_UNIT = {
     Quantity.ACCELERATION: "m/s^2",
 }
 
+_FORMS = {
+    "exact": "exact tyre model",
+    "normalised": "normalised tyre model",
+    "auto": "exact and normalised tyre models weighed by the data (auto)",
+}
+
 
 def add_subparser(subparsers: Any) -> None:
     """Register ``check-config`` with the ``mu-can`` sub-command parsers."""
@@ -56,7 +62,7 @@ def describe(config: Config) -> str:
             ", ".join(f"{k}={val}" for k, val in config.bus.items())
             or "python-can's own configuration"
         ),
-        f"estimator: {config.estimator.method} filter, {config.estimator.model} tyre model, "
+        f"estimator: {config.estimator.method} filter, {_FORMS[config.estimator.model]}, "
         f"{config.rate_hz:g} Hz; {v.mass_kg:g} kg, {v.driven_axle}-wheel drive",
         "tyre: " + ("tabulated force curves" if config.tyre.has_curves else "Dugoff's curve")
         + f", load sensitivity {config.tyre.longitudinal_load_sensitivity:g} / "

@@ -65,11 +65,14 @@ signals:                           # physical input -> where it is on the bus
   #              GenMsgCycleTime from the DBC, else 0.1 s.
   # e.g. speed: {message: VEHICLE_SPEED, signal: SPEED, unit: km/h}
 
+filter:                            # the estimator's tuning; every other key as below
+  model: auto                      # both tyre-model forms, weighed by the near-limit data
+
 # Optional sections; every key has the default shown.
 #
 # filter:                              # the estimator's tuning (EstimatorSettings)
 #   method: ckf                        # ckf | ukf | ekf
-#   model: exact                       # tyre-model form: exact | normalised
+#   model: exact                       # tyre-model form: exact | normalised | auto
 #   mu_initial: 0.8                    # mu_min <= mu_initial <= mu_max
 #   mu_initial_std: 0.25
 #   mu_min: 0.05
@@ -100,6 +103,8 @@ signals:                           # physical input -> where it is on the bus
 #   divergence_window_s: 1.0           # restarts from its prior (status FILTER_RESET)
 #   plausibility_limit_mps2: 3.0       # mean |a_y - v_x r| beyond which yaw rate and a_y
 #   plausibility_window_s: 0.5         # cannot both be right (status INPUTS_IMPLAUSIBLE)
+#   form_prior_log_odds: 5.0           # auto: evidence the normalised form needs to lead
+#   form_evidence_limit: 20.0          # auto: the most evidence either form can bank
 #   ukf_alpha: 1.0
 #   ukf_beta: 2.0
 #   ukf_kappa: 0.0
