@@ -3,13 +3,13 @@
 Run from the repository root::
 
     python -m benchmarks.accuracy            # the grid: 8 scenarios x 2 scalings x 3 x 2
-    python -m benchmarks.accuracy --quick    # the default cell (ckf, exact), both scalings
+    python -m benchmarks.accuracy --quick    # the configuration's own cell, both scalings
     python -m benchmarks.accuracy --scenario paper_wet --method ukf --plots plots/ --jobs 2
     python -m benchmarks.accuracy --quick --seeds 6 --jobs 2   # spread over sensor draws
 
 Every scenario x friction scaling (peak, similar) is simulated once with
 ``mu-can simulate --out <tmp>/x.log`` (log + ``x.truth.csv``), then replayed for every filter
-method (ckf, ukf, ekf) x tyre-model form (exact, normalised) with
+method (ckf, ukf, ekf) x tyre-model form (exact, normalised, auto: both weighed) with
 ``mu-can replay x.log --config <cell.yaml> --out x.csv``, both called in-process through
 ``mu_can.cli.main.main``; ``cell.yaml`` is a temporary copy of the configuration (the packaged
 default, or ``--config``) with ``filter: {method, model}`` set and every other key kept. The
@@ -39,7 +39,7 @@ from pathlib import Path
 import yaml
 
 from mu_can.cli.main import main as cli_main
-from mu_can.config import default_config_path
+from mu_can.config import default_config_path, load_config
 from mu_can.evaluation import (
     GoalResult,
     RunScore,
@@ -54,7 +54,7 @@ from mu_can.simulation.tyre import BENCH_TYRES
 
 SCALINGS = ("peak", "similar")
 METHODS = ("ckf", "ukf", "ekf")
-MODELS = ("exact", "normalised")
+MODELS = ("exact", "normalised", "auto")
 
 PAPER_ROWS = (
     # scenario, mu, settling [s], band [+-]: Ji & Wu section 4 (CarSim, 60 km/h, manoeuvre
@@ -235,7 +235,7 @@ def _seed_row(values: Sequence[str]) -> str:
                      for i, (v, (_, w)) in enumerate(zip(values, _SEED_COLUMNS, strict=True)))
 
 
-def _median(values: Sequence[float]) -> float:
+def median_over_seeds(values: Sequence[float]) -> float:
     """Median that keeps inf (never settled) as the largest value; NaN if none is a number."""
     ordered = sorted(v for v in values if not math.isnan(v))
     if not ordered:
@@ -263,8 +263,8 @@ def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
         met = sum(1 for r in per_seed if r.score is not None and all(g.met for g in r.goals))
         lines.append(_seed_row([
             cell.scenario, cell.scaling, cell.method, cell.model,
-            _s(_median(settle)), _s(max(settle, default=math.nan)),
-            _s(_median(steady)), _s(max(steady, default=math.nan)),
+            _s(median_over_seeds(settle)), _s(max(settle, default=math.nan)),
+            _s(median_over_seeds(steady)), _s(max(steady, default=math.nan)),
             _s(min(coverage, default=math.nan), 0), _s(max(wrong, default=math.nan)),
             f"{met}/{len(per_seed)}",
         ]))
@@ -280,6 +280,12 @@ the wheel's NOT_EXCITED bit clear, worst wheel. cw%: std < 0.05 and |error| > 0.
 wheel; cw-unex%: the same on physically unexcited rows. Goals: mu_can/evaluation/goals.py."""
 
 
+SEED_LEGEND = """\
+Over {n} seeds: settle / ss err% as above, the median and the worst seed; cov% min: lowest
+coverage of any wheel and seed; cw% max: highest confidently-wrong rate; goals met: seeds
+whose run meets every goal of the cell."""
+
+
 # --- main --------------------------------------------------------------------------------
 
 
@@ -287,7 +293,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.accuracy",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
-                        help="only the default cell (ckf, exact), both scalings")
+                        help="only the configuration's own cell (the packaged one: ckf, "
+                        "auto), both scalings")
     parser.add_argument("--scenario", action="append", choices=list(SCENARIOS),
                         help="scenario(s) to run (repeatable; default all)")
     parser.add_argument("--scaling", action="append", choices=SCALINGS,
@@ -322,8 +329,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def grid(args: argparse.Namespace) -> list[Cell]:
     scenarios = args.scenario or list(SCENARIOS)
     scalings = args.scaling or list(SCALINGS)
-    methods = args.method or (["ckf"] if args.quick else list(METHODS))
-    models = args.model or (["exact"] if args.quick else list(MODELS))
+    own = load_config(args.config).estimator
+    methods = args.method or ([own.method] if args.quick else list(METHODS))
+    models = args.model or ([own.model] if args.quick else list(MODELS))
     return [Cell(s, sc, me, mo) for s in scenarios for sc in scalings for me in methods
             for mo in models]
 
@@ -394,6 +402,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(line)
     print()
     print(LEGEND.format(util=args.excitation_util))
+    if len(runs) > 1:
+        print(SEED_LEGEND.format(n=len(runs)))
     met = sum(1 for r in every if r.score is not None and all(g.met for g in r.goals))
     print(f"\n{len(every)} runs ({len(runs)} seed(s)), {met} meet every goal; {len(every)} "
           f"replays of {len(runs) * len({(c.scenario, c.scaling) for c in cells})} simulated "

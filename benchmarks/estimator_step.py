@@ -5,7 +5,8 @@ Run from the repository root: ``python -m benchmarks.estimator_step``.
 mu_can's step is everything the daemon does per period: input window and yaw-rate
 derivative, v_x observer, loads, kinematics and Dugoff at every cubature point, the CKF
 update and the status bits; it is timed again with the default config's tabulated tyre
-curves in place of Dugoff's. filterpy's filters get the already conditioned inputs of the
+curves in place of Dugoff's, and with the default config itself (curves, and model auto:
+both tyre-model forms side by side). filterpy's filters get the already conditioned inputs of the
 same steps and only do their predict + update, with the measurement function a filterpy user
 would write — the same model in plain numpy, one point per call — and again with mu_can's
 compiled model as their measurement function, which leaves only the filter machinery to
@@ -25,7 +26,7 @@ from filterpy.kalman import MerweScaledSigmaPoints
 from filterpy.kalman import UnscentedKalmanFilter as FilterpyUKF
 
 from mu_can.config import load_config
-from mu_can.estimator import EstimatorSettings, MuEstimator
+from mu_can.estimator import EstimatorSettings, MuEstimator, MultipleModelEstimator, make_estimator
 from mu_can.estimator.status import Status
 from mu_can.vehicle.kernels import (
     U_FZ,
@@ -57,12 +58,14 @@ def record_drive(duration_s: float) -> tuple[list[int], list[np.ndarray]]:
 
 
 def time_mu_can(times: list[int], signals: list[np.ndarray], repeats: int,
-                tyre: TyreParameters = TYRE) -> np.ndarray:
-    """Per-step wall time [us] of MuEstimator.step over ``repeats`` passes of the drive."""
+                tyre: TyreParameters = TYRE,
+                settings: EstimatorSettings | None = None) -> np.ndarray:
+    """Per-step wall time [us] of the estimator's step over ``repeats`` passes of the drive."""
     samples = []
     period_ns = times[1] - times[0]
     span_ns = times[-1] + period_ns
-    estimator = MuEstimator(VEHICLE, tyre, EstimatorSettings(), RATE_HZ)
+    estimator: MuEstimator | MultipleModelEstimator = make_estimator(
+        VEHICLE, tyre, settings or EstimatorSettings(), RATE_HZ)
     clock = time.perf_counter_ns
     for r in range(repeats):
         offset = r * span_ns
@@ -164,7 +167,9 @@ def main() -> None:
     times, signals = record_drive(args.duration)
     time_mu_can(times[:200], signals[:200], 1)  # load the compiled kernels
     ours = time_mu_can(times, signals, args.repeats)
-    ours_curves = time_mu_can(times, signals, args.repeats, load_config(None).tyre)
+    default = load_config(None)
+    ours_curves = time_mu_can(times, signals, args.repeats, default.tyre)
+    ours_default = time_mu_can(times, signals, args.repeats, default.tyre, default.estimator)
     steps = conditioned_steps(times, signals)
     peers = [
         (f"filterpy {kind.upper()}, {h} h", time_filterpy(kind, steps, 1, h == "compiled"))
@@ -176,7 +181,7 @@ def main() -> None:
     print(f"{'':30s}{'median us':>10s}{'p99 us':>10s}{'x mu_can step':>15s}")
     base = float(np.median(ours))
     rows = (("mu_can MuEstimator.step", ours), ("mu_can, tabulated tyre curves", ours_curves),
-            *peers)
+            ("mu_can, default config (auto)", ours_default), *peers)
     for name, samples in rows:
         median = float(np.median(samples))
         print(f"{name:30s}{median:10.1f}{np.percentile(samples, 99):10.1f}{median / base:14.1f}x")

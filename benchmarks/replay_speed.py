@@ -10,12 +10,15 @@ process: python-can's ``LogReader``, cantools decoding every frame of the DBC, a
 ``CubatureKalmanFilter`` stepped at the same rate on the latest values, its measurement
 function the same model in plain numpy. Times are CPU seconds of this process, which a
 shared machine disturbs less than wall time; mu_can's run includes loading the
-configuration and the compiled kernels.
+configuration and the compiled kernels. mu_can replays twice: with the packaged
+configuration (model auto, both tyre-model forms side by side; this run loads the kernels)
+and with its one-form variant (model exact), which shows what the second form costs.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import tempfile
 import time
@@ -31,6 +34,7 @@ from filterpy.kalman import CubatureKalmanFilter
 from mu_can.busio import CandumpWriter, open_log
 from mu_can.config import load_config
 from mu_can.decoding import REFERENCE_DBC
+from mu_can.estimator.settings import TyreModelForm
 from mu_can.loop.estimate_table import EstimateTableWriter
 from mu_can.loop.pipeline import Pipeline
 from mu_can.loop.replay import Replayer
@@ -51,10 +55,14 @@ def write_log(path: Path, duration_s: float) -> int:
     return len(frames)
 
 
-def replay_mu_can(log: Path, table: Path) -> float:
-    """CPU time [s] of mu_can's replay of ``log`` with the estimate table to ``table``."""
+def replay_mu_can(log: Path, table: Path, model: TyreModelForm | None = None) -> float:
+    """CPU time [s] of mu_can's replay of ``log`` with the estimate table to ``table``, on
+    the packaged configuration, its tyre-model form replaced by ``model`` if given."""
     start = time.process_time()
     config = load_config(None)
+    if model is not None:
+        config = dataclasses.replace(
+            config, estimator=dataclasses.replace(config.estimator, model=model))
     pipeline = Pipeline(config)
     with table.open("w", newline="") as stream:
         replayer = Replayer(pipeline, EstimateTableWriter(stream))
@@ -124,9 +132,11 @@ def main() -> None:
         print(f"log: {args.duration:.0f} s, {n_frames} frames "
               f"({n_frames / args.duration:.0f} frames/s, {OTHER_IDS + 3} IDs)")
         ours = replay_mu_can(log, Path(tmp) / "estimate.csv")
+        one_form = replay_mu_can(log, Path(tmp) / "estimate_exact.csv", "exact")
         baseline = replay_baseline(log)
     print(f"{'':34s}{'CPU s':>10s}{'x real time':>14s}")
-    print(f"{'mu_can replay':34s}{ours:10.2f}{args.duration / ours:14.0f}")
+    print(f"{'mu_can replay (default, auto)':34s}{ours:10.2f}{args.duration / ours:14.0f}")
+    print(f"{'mu_can replay, model exact':34s}{one_form:10.2f}{args.duration / one_form:14.0f}")
     name = "LogReader + cantools + filterpy"
     print(f"{name:34s}{baseline:10.2f}{args.duration / baseline:14.0f}")
     print(f"mu_can is {baseline / ours:.1f}x faster than the baseline")

@@ -8,10 +8,13 @@ wrong, not one that is merely untuned.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
 import yaml
 
-from benchmarks.accuracy import Cell, cell_config, run_grid
+from benchmarks.accuracy import Cell, cell_config, format_seed_summary, median_over_seeds, run_grid
 from mu_can.config import default_config_path, load_config
 from mu_can.evaluation import read_estimate_table, read_truth_table
 
@@ -28,12 +31,18 @@ def test_cell_config_sets_the_filter_and_keeps_the_rest_loadable(tmp_path) -> No
     assert config.vehicle == load_config(None).vehicle
 
 
-def test_paper_wet_ends_near_the_truth_with_honest_uncertainty(tmp_path) -> None:
-    cell = Cell("paper_wet", "peak", "ckf", "exact")
+@pytest.mark.parametrize(("scaling", "model"), [
+    ("peak", "exact"),
+    # a road whose whole curve scales: the exact form alone ends 20-50 % off there; model
+    # auto, the default config's, finds the normalised form in the near-limit data
+    ("similar", "auto"),
+])
+def test_paper_wet_ends_near_the_truth_with_honest_uncertainty(tmp_path, scaling, model) -> None:
+    cell = Cell("paper_wet", scaling, "ckf", model)
     [result], _ = run_grid([cell], tmp_path, duration_s=10.0)
     assert result.score is not None, result.error
     est = read_estimate_table(tmp_path / f"{cell.stem}.csv")
-    truth = read_truth_table(tmp_path / "paper_wet_peak.truth.csv")
+    truth = read_truth_table(tmp_path / f"paper_wet_{scaling}.truth.csv")
     assert est.t.size >= 990  # 10 s at 100 Hz through replay
     last = est.t >= est.t[-1] - 1.0
     final = est.mu[last].mean(axis=0)
@@ -41,3 +50,26 @@ def test_paper_wet_ends_near_the_truth_with_honest_uncertainty(tmp_path) -> None
     assert np.all(np.abs(final - true) <= END_TOLERANCE * true), (final, true)
     coverages = [w.coverage for w in result.score.wheels]
     assert min(coverages) > COVERAGE_MIN, coverages
+
+
+def test_the_seed_summary_keeps_never_settled_runs_in_its_median() -> None:
+    never = math.inf
+    assert median_over_seeds([3.0, 1.0, 2.0]) == 2.0
+    assert median_over_seeds([1.0, 2.0, 3.0, 4.0]) == 2.5
+    # two of four seeds never settle: the median is "never", not the mean of 2 and inf
+    assert median_over_seeds([1.0, 2.0, never, never]) == never
+    assert median_over_seeds([never, 1.0, 2.0]) == 2.0
+    assert math.isnan(median_over_seeds([math.nan, math.nan]))
+
+
+def test_the_seed_summary_has_one_row_per_cell(tmp_path) -> None:
+    cells = [Cell("cruise", "peak", "ckf", "exact")]
+    runs = []
+    for seed in (0, 1):
+        directory = tmp_path / f"seed{seed}"
+        directory.mkdir()
+        runs.append(run_grid(cells, directory, seed=seed, duration_s=5.0)[0])
+    lines = format_seed_summary(runs)
+    assert len(lines) == 2 + len(cells)
+    assert lines[-1].split()[:4] == ["cruise", "peak", "ckf", "exact"]
+    assert lines[-1].endswith("2/2")
