@@ -5,12 +5,12 @@ Run from the repository root: ``python -m benchmarks.estimator_step``.
 mu_can's step is everything the daemon does per period: input window and yaw-rate
 derivative, v_x observer, loads, kinematics and Dugoff at every cubature point, the CKF
 update and the status bits; it is timed again with the default config's tabulated tyre
-curves in place of Dugoff's, and with the default config itself (curves, and model auto:
-both tyre-model forms side by side). filterpy's filters get the already conditioned inputs of the
-same steps and only do their predict + update, with the measurement function a filterpy user
-would write — the same model in plain numpy, one point per call — and again with mu_can's
-compiled model as their measurement function, which leaves only the filter machinery to
-compare. Then tracemalloc watches 100k steps for net memory growth.
+curves in place of Dugoff's, and with the default config itself (curves, the EKF and model
+auto: both tyre-model forms side by side). filterpy's filters get the already conditioned
+inputs of the same steps and only do their predict + update, with the measurement function a
+filterpy user would write — the same model in plain numpy, one point per call — and again
+with mu_can's compiled model as their measurement function, which leaves only the filter
+machinery to compare. Then tracemalloc watches 100k steps for net memory growth.
 """
 
 from __future__ import annotations
@@ -181,7 +181,7 @@ def main() -> None:
     print(f"{'':30s}{'median us':>10s}{'p99 us':>10s}{'x mu_can step':>15s}")
     base = float(np.median(ours))
     rows = (("mu_can MuEstimator.step", ours), ("mu_can, tabulated tyre curves", ours_curves),
-            ("mu_can, default config (auto)", ours_default), *peers)
+            ("mu_can, default config", ours_default), *peers)
     for name, samples in rows:
         median = float(np.median(samples))
         print(f"{name:30s}{median:10.1f}{np.percentile(samples, 99):10.1f}{median / base:14.1f}x")

@@ -307,7 +307,7 @@ def test_default_config_prints_what_is_decoded_and_sent(
 ) -> None:
     assert main(["check-config"]) == 0
     out = capsys.readouterr().out
-    assert "ckf filter, exact and normalised tyre models weighed by the data (auto), 100 Hz" in out
+    assert "ekf filter, exact and normalised tyre models weighed by the data (auto), 100 Hz" in out
     assert ("tyre: tabulated force curves, load sensitivity 0.05 / 0.2; roll share front "
             "0.60, drag area 0.65 m^2") in out
     decoded, sent = out.split("decoded:")[1].split("sent:")

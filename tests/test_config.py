@@ -78,8 +78,8 @@ def test_default_config_is_the_interface_example() -> None:
                               rig_force_curves(bench_tyre), strict=True):
         np.testing.assert_allclose(written, swept, atol=5e-5)
     assert config.bindings == REFERENCE_BINDINGS
-    # both tyre-model forms: the road decides between them (the key's default is exact)
-    assert config.estimator == EstimatorSettings(model="auto")
+    # chosen by the accuracy benchmark: the EKF, both tyre-model forms (the keys: ckf, exact)
+    assert config.estimator == EstimatorSettings(method="ekf", model="auto")
     assert config.e2e == E2ESettings()
     assert config.output == OutputSettings()
     assert config.output_frame_keys == {(0x6A0, False), (0x6A1, False), (0x6A2, False)}

@@ -66,6 +66,7 @@ signals:                           # physical input -> where it is on the bus
   # e.g. speed: {message: VEHICLE_SPEED, signal: SPEED, unit: km/h}
 
 filter:                            # the estimator's tuning; every other key as below
+  method: ekf                      # by the accuracy benchmark (README); the key: ckf
   model: auto                      # both tyre-model forms, weighed by the near-limit data
 
 # Optional sections; every key has the default shown.
