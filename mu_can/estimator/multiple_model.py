@@ -141,9 +141,11 @@ class MultipleModelEstimator:
         return self.status
 
     def _likely(self) -> MuEstimator:
+        """The form the evidence favours."""
         return self.exact if self.normalised_probability < 0.5 else self.normalised
 
     def _mix(self) -> None:
+        """Write ``mu`` and ``std``: the two forms' estimates mixed by their probabilities."""
         mix_estimates(self.normalised_probability, self.exact.mu, self.exact.std,
                       self.normalised.mu, self.normalised.std, self.mu, self.std)
 
