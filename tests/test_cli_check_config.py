@@ -359,3 +359,22 @@ def test_help_exits_0(capsys: pytest.CaptureFixture[str]) -> None:
         main(["check-config", "--help"])
     assert caught.value.code == 0
     assert "--config FILE" in capsys.readouterr().out
+
+
+def test_the_ekf_without_tyre_curves_is_warned_of(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def dugoff(d: dict[str, Any]) -> None:
+        del d["tyre"]["longitudinal_curve"], d["tyre"]["lateral_curve"]
+
+    code, out, _ = check_config(write_config(tmp_path, dugoff), capsys)
+    assert code == 0 and "warning: filter.method ekf on Dugoff's curve" in out
+    # the packaged config (curves) and the CKF on Dugoff's curve are fine
+    assert "filter.method ekf" not in check_config(write_config(tmp_path), capsys)[1]
+
+    def dugoff_ckf(d: dict[str, Any]) -> None:
+        dugoff(d)
+        d["filter"]["method"] = "ckf"
+
+    assert "filter.method ekf" not in check_config(write_config(tmp_path, dugoff_ckf),
+                                                   capsys)[1]

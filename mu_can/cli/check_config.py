@@ -96,6 +96,12 @@ def describe(config: Config) -> str:
     else:
         lines.append("sent: nothing (output.enabled: false)")
     lines += [f"warning: {w}" for w in decoder.warnings]
+    if config.estimator.method == "ekf" and not config.tyre.has_curves:
+        lines.append(
+            "warning: filter.method ekf on Dugoff's curve (no tyre curves): its Jacobian "
+            "vanishes while the estimate puts every tyre in the linear range, and nothing "
+            "is learnt there; configure tyre.longitudinal_curve and lateral_curve, or use ckf"
+        )
     return "\n".join(lines)
 
 
