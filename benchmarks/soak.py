@@ -89,8 +89,8 @@ def main() -> None:
         if count == len(drives):  # every scenario's code paths have run once
             baseline = resident_bytes()
             timer.longest_ns = timer.over_period = 0  # the first round compiled nothing new
-        if offset_ns >= span_ns:
-            break
+        if offset_ns >= span_ns and count > len(drives):
+            break  # a span shorter than the first round still measures a drive after it
     summary = replayer.finish()
     growth = resident_bytes() - baseline
     print(f"driven {offset_ns / 60e9:.1f} min: {summary.steps} steps, "
