@@ -12,9 +12,11 @@ from mu_can.simulation.driver import DriverInputs
 from mu_can.simulation.plant import (
     O_AX,
     O_AY,
+    O_DELTA,
     O_OMEGA,
     O_R,
     O_SIZE,
+    O_UTIL,
     O_VX,
     O_VY,
     initial_state,
@@ -145,3 +147,17 @@ def test_every_scenario_stays_on_the_road(name):
         assert np.isfinite(rows).all()
         sideslip = np.arctan2(rows[:, O_VY], np.maximum(rows[:, O_VX], 1.0))
         assert np.abs(sideslip).max() < math.radians(8)
+
+
+def test_mu_step_knows_the_dry_road_before_it_steps_to_the_wet_one():
+    drive = run_scenario(SCENARIOS["mu_step"])
+    t_s = np.arange(drive.rows.shape[0]) * drive.step_s
+    front = drive.mu[:, 0]
+    step = int(np.argmax(front < front[0]))
+    dry_util = drive.rows[:step, O_UTIL : O_UTIL + 2]
+    # the front tyres come near their dry limit before the step, not only the wet one's
+    assert dry_util.max() > 0.85
+    assert np.all(drive.mu[:step, :2] == 0.9) and np.all(drive.mu[-1] == 0.5)
+    # straight over the step itself: no manoeuvre meets the new road mid-turn
+    over_step = np.abs(t_s - t_s[step]) < 0.9
+    assert np.abs(drive.rows[over_step, O_DELTA]).max() < 1e-6

@@ -70,21 +70,36 @@ class Scenario:
     build: Builder
 
 
-def _sine_manoeuvre(t_s: NDArray[np.float64], vehicle: VehicleParameters, mu_level: float,
-                    speed_mps: float) -> DriverInputs:
-    """Growing sine steer up to the limit of ``mu_level``, with brake and throttle pulses."""
-    duration_s = float(t_s[-1]) + (t_s[1] - t_s[0])
+def _limit_sine(t_s: NDArray[np.float64], vehicle: VehicleParameters, mu_level: float,
+                speed_mps: float, start_s: float, end_s: float) -> NDArray[np.float64]:
+    """Road-wheel steer of a sine growing up to the limit of ``mu_level`` over the window."""
     # Neutral steady state: a_y = v^2 delta / l, so mu g needs delta = mu g l / v^2.
     limit_rad = mu_level * GRAVITY_MPS2 * vehicle.wheelbase_m / speed_mps**2
-    steer = growing_sine(t_s, _SINE_HZ, 0.2 * _LIMIT_DEMAND * limit_rad,
-                         _LIMIT_DEMAND * limit_rad, 2.0, duration_s - 1.0)
-    weight_torque_nm = vehicle.mass_kg * GRAVITY_MPS2 * vehicle.wheel_radius_m * mu_level
+    return growing_sine(t_s, _SINE_HZ, 0.2 * _LIMIT_DEMAND * limit_rad,
+                        _LIMIT_DEMAND * limit_rad, start_s, end_s)
+
+
+def _manoeuvre_pulses(t_s: NDArray[np.float64], vehicle: VehicleParameters,
+                      mu_at: Callable[[float], float]) -> NDArray[np.float64]:
+    """Brake and throttle pulses of the sine manoeuvres, each sized by the friction
+    ``mu_at(start)`` of the road it starts on."""
+    duration_s = float(t_s[-1]) + (t_s[1] - t_s[0])
+    weight_torque_nm = vehicle.mass_kg * GRAVITY_MPS2 * vehicle.wheel_radius_m
     pulses = []
     for k, share in enumerate(_PULSE_STARTS):
         start = share * duration_s
         level = -_BRAKE_SHARE if k % 2 == 0 else _THROTTLE_SHARE
-        pulses.append((start, start + _PULSE_S, level * weight_torque_nm))
-    return DriverInputs(np.full_like(t_s, speed_mps), steer, pedal_pulses(t_s, pulses))
+        pulses.append((start, start + _PULSE_S, level * weight_torque_nm * mu_at(start)))
+    return pedal_pulses(t_s, pulses)
+
+
+def _sine_manoeuvre(t_s: NDArray[np.float64], vehicle: VehicleParameters, mu_level: float,
+                    speed_mps: float) -> DriverInputs:
+    """Growing sine steer up to the limit of ``mu_level``, with brake and throttle pulses."""
+    duration_s = float(t_s[-1]) + (t_s[1] - t_s[0])
+    steer = _limit_sine(t_s, vehicle, mu_level, speed_mps, 2.0, duration_s - 1.0)
+    pulses = _manoeuvre_pulses(t_s, vehicle, lambda _: mu_level)
+    return DriverInputs(np.full_like(t_s, speed_mps), steer, pulses)
 
 
 def _uniform(t_s: NDArray[np.float64], mu: float) -> NDArray[np.float64]:
@@ -101,16 +116,21 @@ def _paper(mu: float) -> Builder:
 
 def _mu_step(t_s: NDArray[np.float64], vehicle: VehicleParameters) -> ScenarioSetup:
     speed = 60.0 * KPH
-    wet = 0.5
-    # The steering grows to the wet limit only, so that the car stays on the road after the step.
-    inputs = _sine_manoeuvre(t_s, vehicle, wet, speed)
-    step_s = 0.5 * (float(t_s[-1]) + (t_s[1] - t_s[0]))
+    dry, wet = 0.9, 0.5
+    duration_s = float(t_s[-1]) + (t_s[1] - t_s[0])
+    step_s = 0.5 * duration_s
     # The rear wheels reach the wet patch one wheelbase later.
     rear_s = step_s + vehicle.wheelbase_m / speed
+    # A sine to the dry limit first, so that the estimate knows the dry road before the
+    # step; straight over the step itself; then a sine to the wet limit only, so that the
+    # car stays on the road.
+    steer = (_limit_sine(t_s, vehicle, dry, speed, 2.0, step_s - 1.0)
+             + _limit_sine(t_s, vehicle, wet, speed, rear_s + 1.0, duration_s - 1.0))
+    pulses = _manoeuvre_pulses(t_s, vehicle, lambda start: dry if start < step_s else wet)
     mu = np.empty((t_s.size, 4))
-    mu[:, [FL, FR]] = np.where(t_s < step_s, 0.9, wet)[:, None]
-    mu[:, [RL, RR]] = np.where(t_s < rear_s, 0.9, wet)[:, None]
-    return ScenarioSetup(inputs, mu, speed)
+    mu[:, [FL, FR]] = np.where(t_s < step_s, dry, wet)[:, None]
+    mu[:, [RL, RR]] = np.where(t_s < rear_s, dry, wet)[:, None]
+    return ScenarioSetup(DriverInputs(np.full_like(t_s, speed), steer, pulses), mu, speed)
 
 
 def _braking(t_s: NDArray[np.float64], vehicle: VehicleParameters, speed_mps: float,
@@ -168,7 +188,8 @@ SCENARIOS: dict[str, Scenario] = {
                  30.0, _paper(0.6)),
         Scenario("paper_rain", "mu 0.3, 60 km/h, growing sine steer to the limit, pedal pulses",
                  30.0, _paper(0.3)),
-        Scenario("mu_step", "mu 0.9 to 0.5 halfway (rear wheels later), 60 km/h, sine steer",
+        Scenario("mu_step", "mu 0.9 to 0.5 halfway (rear wheels later), 60 km/h, sine steer "
+                 "to the dry limit, straight over the step, then to the wet limit",
                  30.0, _mu_step),
         Scenario("split_mu", "left 0.9, right 0.3, straight braking from 60 km/h, lane keeping",
                  15.0, _split_mu),
