@@ -253,6 +253,11 @@ def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
     the highest confidently-wrong rate and the seeds that meet every goal."""
     header = [name for name, _ in _SEED_COLUMNS]
     lines = [_seed_row(header), "-" * len(_seed_row(header))]
+    for scenario, mu, paper_settle_s, band in PAPER_ROWS:
+        lines.append(_seed_row([scenario, "paper", "ckf", "(CarSim)", f"{paper_settle_s:.0f}", "-",
+                                f"<={100 * band / mu:.1f}", "-", "-", "-", ""])
+                     + f"  mu {mu}: paper section 4, settling from the start")
+    lines.append("")
     for per_seed in zip(*runs, strict=True):
         cell = per_seed[0].cell
         scores = [r.score for r in per_seed if r.score is not None]

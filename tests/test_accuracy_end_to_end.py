@@ -70,6 +70,8 @@ def test_the_seed_summary_has_one_row_per_cell(tmp_path) -> None:
         directory.mkdir()
         runs.append(run_grid(cells, directory, seed=seed, duration_s=5.0)[0])
     lines = format_seed_summary(runs)
-    assert len(lines) == 2 + len(cells)
+    # header, rule, the paper's three rows and a blank line, then one row per cell
+    assert len(lines) == 6 + len(cells)
+    assert lines[2].split()[:2] == ["paper_dry", "paper"]
     assert lines[-1].split()[:4] == ["cruise", "peak", "ckf", "exact"]
     assert lines[-1].endswith("2/2")
