@@ -27,7 +27,7 @@ from filterpy.kalman import UnscentedKalmanFilter as FilterpyUKF
 
 from mu_can.config import load_config
 from mu_can.estimator import EstimatorSettings, MuEstimator, MultipleModelEstimator, make_estimator
-from mu_can.estimator.status import Status
+from mu_can.estimator.status import NO_UPDATE
 from mu_can.vehicle.kernels import (
     U_FZ,
     U_ROAD_WHEEL_ANGLE,
@@ -80,9 +80,8 @@ def conditioned_steps(times: list[int], signals: list[np.ndarray]) -> list[Condi
     """(u, z, R, Q, dx) of every step that made a measurement update, as mu_can made them."""
     estimator = MuEstimator(VEHICLE, TYRE, EstimatorSettings(), RATE_HZ)
     steps: list[ConditionedStep] = []
-    no_update = Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP
     for t_ns, s in zip(times, signals, strict=True):
-        if not estimator.step(t_ns, s) & no_update:
+        if not estimator.step(t_ns, s) & NO_UPDATE:
             f = estimator.filter
             steps.append((estimator._u.copy(), estimator._z.copy(), f.R.copy(), f.Q.copy(),
                           estimator._dx.copy()))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tracemalloc
 from collections.abc import Callable
 from typing import Any
@@ -281,6 +282,7 @@ def test_q_and_r_written_in_place_are_used_by_the_next_step(name: str) -> None:
     assert f.gain[0, 0] == pytest.approx(0.5, rel=1e-12)
     assert f.P[0, 0] == pytest.approx(2.0, rel=1e-12)
     assert f.innovation_covariance[0, 0] == pytest.approx(8.0, rel=1e-12)
+    assert f.innovation_covariance_factor[0, 0] == pytest.approx(math.sqrt(8.0), rel=1e-12)
     assert f.predicted_measurement[0] == pytest.approx(0.0, abs=1e-15)
 
 

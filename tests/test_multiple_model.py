@@ -100,7 +100,8 @@ def test_log_likelihood_differences_match_scipy(innovations, scale_a, scale_b, c
     s_a, s_b = covariance(scale_a), covariance(scale_b)
 
     def ours(nu: np.ndarray, s: np.ndarray) -> float:
-        return innovation_log_likelihood(float(nu @ np.linalg.solve(s, nu)), s)
+        return innovation_log_likelihood(float(nu @ np.linalg.solve(s, nu)),
+                                         np.linalg.cholesky(s))
 
     expected = (multivariate_normal(np.zeros(3), s_b).logpdf(nu_b)
                 - multivariate_normal(np.zeros(3), s_a).logpdf(nu_a))

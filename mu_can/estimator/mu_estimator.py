@@ -9,15 +9,13 @@ from mu_can.estimator.conditioning import W_SIZE, W_YAW_OFFSET, add_accel_bias, 
 from mu_can.estimator.excitation import assess_update
 from mu_can.estimator.settings import EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
-from mu_can.estimator.status import NOT_EXCITED_ANY, Status
+from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.vehicle_speed import V_SIZE, V_SPEED
 from mu_can.filters import CubatureKalmanFilter, ExtendedKalmanFilter, UnscentedKalmanFilter
 from mu_can.vehicle.kernels import U_SIZE, U_VY, measure_points
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_parameters
 
-_NO_UPDATE = int(
-    Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP | Status.INPUTS_IMPLAUSIBLE
-)
+_NO_UPDATE = int(NO_UPDATE)
 _LOW_SPEED = int(Status.LOW_SPEED)
 _FILTER_RESET = int(Status.FILTER_RESET)
 _NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)

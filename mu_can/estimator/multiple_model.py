@@ -23,28 +23,26 @@ from numpy.typing import NDArray
 
 from mu_can.estimator.mu_estimator import MuEstimator
 from mu_can.estimator.settings import EstimatorSettings
-from mu_can.estimator.status import NOT_EXCITED_ANY, Status
+from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 
-_NO_UPDATE = int(
-    Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP | Status.INPUTS_IMPLAUSIBLE
-    | Status.FILTER_RESET
-)
-_NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
 _FILTER_RESET = int(Status.FILTER_RESET)
+# a step that updated neither form, or restarted one, is no evidence either way
+_NO_EVIDENCE = int(NO_UPDATE) | _FILTER_RESET
+_NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
 
 
 @numba.njit(cache=True, nogil=True)
-def innovation_log_likelihood(nis: float, innovation_covariance: NDArray[np.float64]) -> float:
+def innovation_log_likelihood(nis: float, innovation_factor: NDArray[np.float64]) -> float:
     """ln N(nu; 0, S) up to the constant shared by both forms: -(nu' S^-1 nu + ln det S) / 2.
 
-    ``nis`` is nu' S^-1 nu; S is 3 x 3 (the measurement a_x, a_y, r').
+    ``nis`` is nu' S^-1 nu and ``innovation_factor`` the lower Cholesky factor L of S, both
+    as the filter's update left them: ln det S = 2 sum ln L_ii.
     """
-    s = innovation_covariance
-    det = (s[0, 0] * (s[1, 1] * s[2, 2] - s[1, 2] * s[2, 1])
-           - s[0, 1] * (s[1, 0] * s[2, 2] - s[1, 2] * s[2, 0])
-           + s[0, 2] * (s[1, 0] * s[2, 1] - s[1, 1] * s[2, 0]))
-    return -0.5 * (nis + math.log(det))
+    log_det = 0.0
+    for i in range(innovation_factor.shape[0]):
+        log_det += 2.0 * math.log(innovation_factor[i, i])
+    return -0.5 * (nis + log_det)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -126,12 +124,12 @@ class MultipleModelEstimator:
         :meth:`MuEstimator.step <mu_can.estimator.mu_estimator.MuEstimator.step>`."""
         exact_status = self.exact.step(t_ns, signals)
         normalised_status = self.normalised.step(t_ns, signals)
-        updated = not (exact_status | normalised_status) & _NO_UPDATE
+        updated = not (exact_status | normalised_status) & _NO_EVIDENCE
         if updated and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
             e = self.exact.filter
             n = self.normalised.filter
-            gain = (innovation_log_likelihood(n.nis, n.innovation_covariance)
-                    - innovation_log_likelihood(e.nis, e.innovation_covariance))
+            gain = (innovation_log_likelihood(n.nis, n.innovation_covariance_factor)
+                    - innovation_log_likelihood(e.nis, e.innovation_covariance_factor))
             self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
             self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
         self._mix()

@@ -37,3 +37,8 @@ class Status(IntFlag):
 NOT_EXCITED_ANY = (
     Status.NOT_EXCITED_FL | Status.NOT_EXCITED_FR | Status.NOT_EXCITED_RL | Status.NOT_EXCITED_RR
 )
+
+NO_UPDATE = (
+    Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP | Status.INPUTS_IMPLAUSIBLE
+)
+"""The bits under which a step makes no measurement update (its z is not to be used)."""

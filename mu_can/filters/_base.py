@@ -12,6 +12,7 @@ from mu_can.filters._kernels import (
     ROW_INNOVATION,
     ROW_PREDICTED,
     SLICE_PYY,
+    SLICE_PYY_FACTOR,
     STATUS_NON_FINITE,
     STATUS_NOT_PD,
 )
@@ -165,6 +166,7 @@ class GaussianFilter:
         self._innovation_view = _read_only(self._vectors[ROW_INNOVATION])
         self._predicted_view = _read_only(self._vectors[ROW_PREDICTED])
         self._pyy_view = _read_only(self._matrices[SLICE_PYY])
+        self._pyy_factor_view = _read_only(self._matrices[SLICE_PYY_FACTOR])
         self._gain_view = _read_only(self._gain_t.T)
         self._lower_view = _read_only(self._bounds[0])
         self._upper_view = _read_only(self._bounds[1])
@@ -335,6 +337,11 @@ class GaussianFilter:
     def innovation_covariance(self) -> NDArray[np.float64]:
         """(m, m) innovation covariance Pyy of the last update, R included."""
         return self._pyy_view
+
+    @property
+    def innovation_covariance_factor(self) -> NDArray[np.float64]:
+        """(m, m) lower Cholesky factor of Pyy the last update solved with."""
+        return self._pyy_factor_view
 
     @property
     def gain(self) -> NDArray[np.float64]:

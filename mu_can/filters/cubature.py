@@ -64,6 +64,8 @@ class CubatureKalmanFilter(SigmaPointFilter):
         ``y_hat`` of the last update.
     innovation_covariance : (m, m) ndarray
         Pyy of the last update.
+    innovation_covariance_factor : (m, m) ndarray
+        Its lower Cholesky factor, with which the update solved for the gain and the NIS.
     gain : (n, m) ndarray
         Kalman gain of the last update.
     nis : float
