@@ -41,6 +41,10 @@ CURVE_SIZE = 1 + 3 * (MAX_KNOTS + 1)
 PEAK_TOLERANCE = 0.005
 """The largest force ratio of a curve must be 1 within this: mu means the peak friction."""
 
+SLIP_MAX = 1.0 - 1e-9
+"""The bounded slip ratio is held below 1, so that 1 - kappa (Dugoff's gain, the ISO slip)
+never vanishes at wheel lock."""
+
 _LINEAR_DEMAND = 1e-9  # below this resultant demand the tyre is linear: F = F_z c slip
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -159,7 +163,7 @@ def curve_forces(
     scales with mu).
     """
     mu = max(mu, 0.0)
-    dx1 = cx_per_load * iso_slip(min(kappa, 1.0 - 1e-9))
+    dx1 = cx_per_load * iso_slip(min(kappa, SLIP_MAX))
     dy1 = cy_per_load * math.tan(alpha_rad)
     rho1 = math.hypot(dx1, dy1)
     if normalised:

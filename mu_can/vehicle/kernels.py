@@ -19,7 +19,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.vehicle.force_curves import CURVE_SIZE, curve_forces
+from mu_can.vehicle.force_curves import CURVE_SIZE, SLIP_MAX, curve_forces
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     P_CG_HEIGHT,
@@ -53,8 +53,6 @@ U_SIZE = 12
 
 # Below this speed [m/s] slip denominators are held, so a creeping wheel gives finite slips.
 SPEED_FLOOR_MPS = 0.1
-# Dugoff's s is held below 1 so that 1 - s never vanishes at wheel lock.
-SLIP_MAX = 1.0 - 1e-9
 # However high the load, the stiffness per load keeps this share of its nominal value.
 MIN_STIFFNESS_SHARE = 0.3
 
