@@ -183,20 +183,29 @@ def _s(value: float, digits: int = 1) -> str:
     return f"{value:.{digits}f}"
 
 
-def _row(values: Sequence[str]) -> str:
+def _row(values: Sequence[str], columns: Sequence[tuple[str, int]] = _COLUMNS) -> str:
     return "  ".join(v.rjust(w) if i >= 4 else v.ljust(w)
-                     for i, (v, (_, w)) in enumerate(zip(values, _COLUMNS, strict=True)))
+                     for i, (v, (_, w)) in enumerate(zip(values, columns, strict=True)))
 
 
-def format_table(results: Sequence[CellResult], show_paper: bool = True) -> list[str]:
+def _head(columns: Sequence[tuple[str, int]]) -> list[str]:
+    """Header, rule and the paper's rows of a table of ``columns``, then a blank line."""
+    header = _row([name for name, _ in columns], columns)
+    lines = [header, "-" * len(header)]
+    for scenario, mu, settle_s, band in PAPER_ROWS:
+        known = {"scenario": scenario, "scaling": "paper", "method": "ckf", "model": "(CarSim)",
+                 "settle s": f"{settle_s:.0f}", "settle med": f"{settle_s:.0f}",
+                 "ss err%": f"<={100 * band / mu:.1f}", "ss err% med": f"<={100 * band / mu:.1f}",
+                 "band +-": f"{band:.2f}"}
+        values = [known.get(name, "-") for name, _ in columns[:-1]] + [""]
+        lines.append(_row(values, columns)
+                     + f"  mu {mu}: paper section 4, settling from the start")
+    return [*lines, ""]
+
+
+def format_table(results: Sequence[CellResult]) -> list[str]:
     """The table's lines: header, the paper's rows, one row per result with the failed goals."""
-    lines = [_row([name for name, _ in _COLUMNS]), "-" * len(_row([n for n, _ in _COLUMNS]))]
-    if show_paper:
-        for scenario, mu, settle, band in PAPER_ROWS:
-            lines.append(_row([scenario, "paper", "ckf", "(CarSim)", f"{settle:.0f}", "-",
-                               f"<={100 * band / mu:.1f}", f"{band:.2f}", "-", "-", "-", "-",
-                               ""]) + f"  mu {mu}: paper section 4, settling from the start")
-        lines.append("")
+    lines = _head(_COLUMNS)
     for r in results:
         c = r.cell
         if r.score is None:
@@ -230,11 +239,6 @@ _SEED_COLUMNS = (
 )
 
 
-def _seed_row(values: Sequence[str]) -> str:
-    return "  ".join(v.rjust(w) if i >= 4 else v.ljust(w)
-                     for i, (v, (_, w)) in enumerate(zip(values, _SEED_COLUMNS, strict=True)))
-
-
 def median_over_seeds(values: Sequence[float]) -> float:
     """Median that keeps inf (never settled) as the largest value; NaN if none is a number."""
     ordered = sorted(v for v in values if not math.isnan(v))
@@ -251,13 +255,7 @@ def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
     """One row per cell over the seeds' results (``runs[k]`` the grid of seed k, cells in
     the same order): median and worst settling and steady-state error, the lowest coverage,
     the highest confidently-wrong rate and the seeds that meet every goal."""
-    header = [name for name, _ in _SEED_COLUMNS]
-    lines = [_seed_row(header), "-" * len(_seed_row(header))]
-    for scenario, mu, paper_settle_s, band in PAPER_ROWS:
-        lines.append(_seed_row([scenario, "paper", "ckf", "(CarSim)", f"{paper_settle_s:.0f}", "-",
-                                f"<={100 * band / mu:.1f}", "-", "-", "-", ""])
-                     + f"  mu {mu}: paper section 4, settling from the start")
-    lines.append("")
+    lines = _head(_SEED_COLUMNS)
     for per_seed in zip(*runs, strict=True):
         cell = per_seed[0].cell
         scores = [r.score for r in per_seed if r.score is not None]
@@ -266,13 +264,13 @@ def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
         coverage = [100 * min(w.coverage for w in s.wheels) for s in scores]
         wrong = [100 * max(w.confidently_wrong for w in s.wheels) for s in scores]
         met = sum(1 for r in per_seed if r.score is not None and all(g.met for g in r.goals))
-        lines.append(_seed_row([
+        lines.append(_row([
             cell.scenario, cell.scaling, cell.method, cell.model,
             _s(median_over_seeds(settle)), _s(max(settle, default=math.nan)),
             _s(median_over_seeds(steady)), _s(max(steady, default=math.nan)),
             _s(min(coverage, default=math.nan), 0), _s(max(wrong, default=math.nan)),
             f"{met}/{len(per_seed)}",
-        ]))
+        ], _SEED_COLUMNS))
     return lines
 
 
@@ -415,7 +413,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"drives in {wall:.1f} s wall ({sim_s:.1f} s simulating, {args.jobs} job(s), "
           f"{sum(r.seconds for r in every):.1f} s replay+score summed over runs)")
     if plots is not None:
-        print(f"plots: {sum(1 for r in results if r.plot)} PNG in {plots}")
+        print(f"plots: {sum(1 for r in every if r.plot)} PNG in {plots}")
     return 0
 
 
