@@ -13,6 +13,7 @@ from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status, mak
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NOT_EXCITED_ANY
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
+from tests.oracles.estimator_step import reference_step
 from tests.own_model_drive import drive, sine_steer
 
 VEHICLE = VehicleParameters()
@@ -281,3 +282,36 @@ def test_a_yaw_rate_offset_is_not_learnt_while_turning():
     offsets = drive_with_yaw_rate_offset(estimator, lambda t: 0.02, YAW_RATE_OFFSET_RADPS,
                                          duration_s=4.0)
     assert np.all(offsets == 0.0)
+
+
+def disturbed_drive():
+    """A near-limit drive with a stale stretch, a wild yaw-rate sensor and absurd inputs:
+    every branch of the step, the filter's restarts included."""
+    for k, (t_ns, signals, _) in enumerate(drive(np.full(4, 0.6), 6.0, sine_steer(0.06, 0.5))):
+        signals = signals.copy()
+        if 150 <= k < 170:
+            signals[Signal.WHEEL_SPEED_FL] = np.nan
+        elif 300 <= k < 360:
+            signals[Signal.YAW_RATE] += 0.5 * math.sin(k / 3.0)
+        elif 450 <= k < 460:
+            signals[Signal.ACCEL_Y] = 1e300 * (-1) ** k
+        yield t_ns, signals
+
+
+@pytest.mark.parametrize("method", ["ckf", "ukf", "ekf"])
+@pytest.mark.parametrize("model", ["exact", "normalised"])
+def test_the_compiled_step_is_its_parts_bit_for_bit(method, model):
+    settings = EstimatorSettings(method=method, model=model)
+    fused = MuEstimator(VEHICLE, TYRE, settings)
+    parts = MuEstimator(VEHICLE, TYRE, settings)
+    seen = 0
+    for t_ns, signals in disturbed_drive():
+        status = fused.step(t_ns, signals)
+        assert status == reference_step(parts, t_ns, signals)
+        assert np.array_equal(fused.filter.x, parts.filter.x)
+        assert np.array_equal(fused.filter.P, parts.filter.P)
+        assert np.array_equal(fused.std, parts.std)
+        seen |= status
+    assert fused.filter.covariance_repairs == parts.filter.covariance_repairs
+    for bit in (Status.INPUTS_STALE, Status.FILTER_RESET):
+        assert seen & bit, bit

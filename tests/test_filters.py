@@ -10,7 +10,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from mu_can.filters import CubatureKalmanFilter, ExtendedKalmanFilter, UnscentedKalmanFilter
+from mu_can.filters import (
+    CubatureKalmanFilter,
+    ExtendedKalmanFilter,
+    UnscentedKalmanFilter,
+    compiled,
+)
 from tests.oracles import filters as oracle
 
 Array = oracle.Array
@@ -416,3 +421,38 @@ def test_steps_allocate_nothing(name: str) -> None:
         tracemalloc.stop()
     growth = sum(stat.size_diff for stat in after.compare_to(before, "filename"))
     assert growth < 4096, f"{growth} bytes retained over 20000 steps"
+
+
+@pytest.mark.parametrize("name", FACTORIES)
+def test_the_compiled_entry_points_step_exactly_as_the_methods(name: str) -> None:
+    """predict/update of mu_can.filters.compiled on kernel_state, with the statuses handed
+    back, are the methods' own steps bit for bit, repairs and failures included."""
+    rng = np.random.default_rng(7)
+    x0, p0, q, r, hc = _linear_model(rng, 4, 3)
+    h, c = hc[:, :4], hc[:, 4]
+    by_method = FACTORIES[name](x0, p0, q, r)
+    fused = FACTORIES[name](x0, p0, q, r)
+    state = fused.kernel_state
+    assert len(state) == len(compiled.KERNEL_STATE_FIELDS)
+    kind, parameter, x, p, q_buf, r_buf, cap, bounds, at_bound, factor, points, *work = state
+    vectors, matrices, pxy_t, gain_t, weights, jacobian, square = work
+    for _ in range(20):
+        dx = rng.normal(scale=0.1, size=4)
+        z = rng.normal(size=3)
+        by_method.predict(dx)
+        fused.account_predict(compiled.predict(kind, parameter, x, p, q_buf, dx, cap, bounds,
+                                               at_bound, factor, points))
+        y = np.tanh(by_method.points @ h.T) + c  # curved, so the filters differ
+        by_method.update(z, y)
+        fused.account_update(*compiled.update(
+            kind, parameter, x, p, points, y.copy(), z, r_buf, bounds, at_bound, vectors,
+            matrices, pxy_t, gain_t, weights, jacobian, square, factor))
+        assert np.array_equal(fused.x, by_method.x) and np.array_equal(fused.P, by_method.P)
+        assert np.array_equal(fused.points, by_method.points)
+        assert fused.nis == by_method.nis
+    assert fused.covariance_repairs == by_method.covariance_repairs
+    y = np.full((fused.n_points, 3), np.nan)
+    with pytest.raises(ValueError, match="finite"):
+        fused.account_update(*compiled.update(
+            kind, parameter, x, p, points, y, z, r_buf, bounds, at_bound, vectors, matrices,
+            pxy_t, gain_t, weights, jacobian, square, factor))

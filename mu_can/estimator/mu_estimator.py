@@ -5,20 +5,20 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.estimator.conditioning import W_SIZE, W_YAW_OFFSET, add_accel_bias, condition_step
+from mu_can.estimator.conditioning import W_SIZE, W_YAW_OFFSET
 from mu_can.estimator.excitation import assess_update
 from mu_can.estimator.settings import EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
+from mu_can.estimator.step import estimate_step
 from mu_can.estimator.vehicle_speed import V_SIZE, V_SPEED
 from mu_can.filters import CubatureKalmanFilter, ExtendedKalmanFilter, UnscentedKalmanFilter
-from mu_can.vehicle.kernels import U_SIZE, U_VY, measure_points
+from mu_can.vehicle.kernels import U_SIZE, U_VY
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_parameters
 
 _NO_UPDATE = int(NO_UPDATE)
 _LOW_SPEED = int(Status.LOW_SPEED)
 _FILTER_RESET = int(Status.FILTER_RESET)
-_NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
 
 Filter = CubatureKalmanFilter | UnscentedKalmanFilter | ExtendedKalmanFilter
 
@@ -107,13 +107,16 @@ class MuEstimator:
 
         self.mu: NDArray[np.float64] = self.filter.x[:4]
         self.std = np.sqrt(p0_diag[:4])
-        self._variance_mu = np.diagonal(self.filter.P)[:4]
         self.status = int(Status.WARMING_UP | NOT_EXCITED_ANY)
         # running mean of the NIS, the innovation consistency test of divergence
-        self._nis_mean = 0.0
-        self._nis_gain = min(1.0, 1.0 / (settings.divergence_window_s * rate_hz))
-        self._nis_limit = settings.divergence_nis_limit
+        self._nis_mean = np.zeros(1)
         self._t0_ns: int | None = None
+        # estimate_step's arguments after the step's time and inputs, all written in place
+        self._step_state = (
+            self._c, self._p, self._ring, self._ring_t, self._window, self._speed, self._u,
+            self._z, self._dx, self._speed_point, self._speed_z, self._y, self._x_eval,
+            self._jacobian, self.std, self._nis_mean, *self.filter.kernel_state,
+        )
 
     def _make_filter(
         self,
@@ -175,36 +178,25 @@ class MuEstimator:
         """
         if self._t0_ns is None:
             self._t0_ns = t_ns
-        f = self.filter
-        flags = condition_step(
-            self._c, self._p, (t_ns - self._t0_ns) * 1e-9, signals, self._ring, self._ring_t,
-            self._window, self._speed, f.x, self._u, self._z, f.R, f.Q, self._dx,
-            self._speed_point, self._speed_z,
+        flags, nis, predicted, updated = estimate_step(
+            (t_ns - self._t0_ns) * 1e-9, signals, *self._step_state
         )
-        f.predict(self._dx)
+        f = self.filter
+        f.account_predict(predicted)  # raises on a failed time update, as predict() does
         if flags & _NO_UPDATE:
-            flags |= _NOT_EXCITED_ANY
-            np.sqrt(self._variance_mu, out=self.std)
             if flags & _LOW_SPEED and not self.status & _LOW_SPEED and self._vy_index >= 0:
                 self._reset_lateral_velocity()
         else:
-            measure_points(f.points, self._p, self._u, self._normalised, self._vy_index, self._y)
-            if self._bias_index >= 0:
-                add_accel_bias(f.points, self._bias_index, self._y)
-            try:
-                f.update(self._z, self._y)
-                self._nis_mean += (f.nis - self._nis_mean) * self._nis_gain
-                diverged = self._nis_mean > self._nis_limit
-            except (np.linalg.LinAlgError, ValueError):
-                diverged = True  # a covariance beyond repair, a non-finite prediction
-            if diverged:
-                # an estimate that cannot be trusted restarts from the prior, and says so
+            if updated >= 0:
+                f.account_update(nis, updated)
+            if flags & _FILTER_RESET:
+                # the update failed or diverged: an estimate that cannot be trusted restarts
+                # from the prior, and says so
                 self._restart_filter()
-                flags |= _FILTER_RESET
-            flags |= assess_update(
-                f.x, f.P, f.at_bound, self._p, self._u, self._c, f.R, self._x_eval,
-                self._jacobian, self.std,
-            )
+                flags |= assess_update(
+                    f.x, f.P, f.at_bound, self._p, self._u, self._c, f.R, self._x_eval,
+                    self._jacobian, self.std,
+                )
         self.status = flags
         return flags
 
@@ -212,7 +204,7 @@ class MuEstimator:
         """Put the filter back to its prior mean and covariance."""
         self.filter.P = self._p0  # first: the points are redrawn from it on each assignment
         self.filter.x = self._x0
-        self._nis_mean = 0.0
+        self._nis_mean[0] = 0.0
 
     def _reset_lateral_velocity(self) -> None:
         """On entering standstill or creep, where v_y is 0: restart its state from the prior."""

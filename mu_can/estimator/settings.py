@@ -36,7 +36,9 @@ C_MU_MAX = 19
 C_PLAUSIBILITY_LIMIT = 20
 C_PLAUSIBILITY_GAIN = 21
 C_YAW_OFFSET_SAMPLES = 22  # straight-running samples the yaw-rate offset averages over
-C_SIZE = 23
+C_DIVERGENCE_GAIN = 23  # gain of the running mean of the NIS, the divergence test
+C_DIVERGENCE_NIS_LIMIT = 24
+C_SIZE = 25
 
 _DRIVEN_AXLE_CODE = {"front": 0.0, "rear": 1.0, "all": 2.0}
 
@@ -190,6 +192,8 @@ def pack_settings(
     c[C_PLAUSIBILITY_LIMIT] = settings.plausibility_limit_mps2
     c[C_PLAUSIBILITY_GAIN] = min(1.0, 1.0 / (settings.plausibility_window_s * rate_hz))
     c[C_YAW_OFFSET_SAMPLES] = round(settings.yaw_rate_offset_time_s * rate_hz)
+    c[C_DIVERGENCE_GAIN] = min(1.0, 1.0 / (settings.divergence_window_s * rate_hz))
+    c[C_DIVERGENCE_NIS_LIMIT] = settings.divergence_nis_limit
     # information per step whose accumulation over excitation_time_s gives excitation_std
     c[C_INFORMATION_MIN] = 1.0 / (
         settings.excitation_std**2 * settings.excitation_time_s * rate_hz

@@ -96,16 +96,18 @@ def _read_only(array: NDArray[_Scalar]) -> NDArray[_Scalar]:
 class GaussianFilter:
     """Argument checks, buffers and properties shared by the three filters; not for direct use.
 
-    A subclass implements :meth:`_point_count` and :meth:`_correct`, names its compiled
-    ``_predict_kernel`` and ``_redraw_kernel`` and sets ``_point_parameter`` (the points'
-    scale, or the EKF's difference step) for them; after ``super().__init__`` it allocates
-    its own buffers and calls ``_redraw``, so that ``points`` are valid before the first
-    ``predict``. See :class:`~mu_can.filters.CubatureKalmanFilter` for the shared interface.
+    A subclass implements :meth:`_point_count`, :meth:`_correct` and :meth:`_kernel_work`,
+    names its compiled ``_predict_kernel`` and ``_redraw_kernel`` and its ``_kernel_kind``,
+    and sets ``_point_parameter`` (the points' scale, or the EKF's difference step) for
+    them; after ``super().__init__`` it allocates its own buffers and calls ``_redraw``, so
+    that ``points`` are valid before the first ``predict``. See
+    :class:`~mu_can.filters.CubatureKalmanFilter` for the shared interface.
     """
 
     _predict_kernel: Callable[..., int]
     _redraw_kernel: Callable[..., int]
     _point_parameter: float
+    _kernel_kind: int
 
     def __init__(
         self,
@@ -211,6 +213,11 @@ class GaussianFilter:
             self._point_parameter,
             self._points,
         )
+        self.account_predict(status)
+
+    def account_predict(self, status: int) -> None:
+        """Take the status of a time update run through :func:`mu_can.filters.compiled.predict`
+        as :meth:`predict` takes its own: count repairs, or raise as it would."""
         if status:
             self._account(status, "dx and Q")
 
@@ -237,13 +244,35 @@ class GaussianFilter:
             If Pyy or the updated P cannot be made positive definite.
         """
         self._check_measurement(z, Y)
-        nis, status = self._correct(z, Y)
+        self.account_update(*self._correct(z, Y))
+
+    def account_update(self, nis: float, status: int) -> None:
+        """Take the result of a measurement update run through
+        :func:`mu_can.filters.compiled.update` as :meth:`update` takes its own: count
+        repairs and keep ``nis``, or raise as it would."""
         if status:
             self._account(status, "z, Y and R")
         self.nis = nis
 
     def _correct(self, z: NDArray[np.float64], Y: NDArray[np.float64]) -> tuple[float, int]:
         """Run the compiled update kernel; ``(nis, status)`` as the kernels return them."""
+        raise NotImplementedError
+
+    @property
+    def kernel_state(self) -> tuple[int | float | NDArray[np.float64] | NDArray[np.bool_], ...]:
+        """The kind of points, their parameter and the filter's own buffers, in the order of
+        :data:`mu_can.filters.compiled.KERNEL_STATE_FIELDS`: what a compiled caller passes to
+        :func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`.
+        The buffers are written in place; passing them to anything else voids the checks
+        of :meth:`predict` and :meth:`update`."""
+        return (self._kernel_kind, self._point_parameter, self._x, self._P, self._Q, self._R,
+                self._variance_cap, self._bounds, self._at_bound, self._factor, self._points,
+                self._vectors, self._matrices, self._pxy_t, self._gain_t, *self._kernel_work())
+
+    def _kernel_work(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                    NDArray[np.float64]]:
+        """The kind's own buffers: weights (2, n_points), jacobian (m, n), square (2, n, n);
+        empty where the kind has none."""
         raise NotImplementedError
 
     def _check_dx(self, dx: NDArray[np.float64] | None) -> NDArray[np.float64]:

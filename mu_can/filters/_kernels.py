@@ -40,6 +40,11 @@ JITTER_MAX = JITTER_START * JITTER_GROWTH ** (JITTER_ROUNDS - 1)
 # first raised to this fraction of the largest one, since a relative jitter cannot lift them.
 _DIAGONAL_FLOOR = float(np.finfo(np.float64).eps)
 
+# Kinds of points a filter asks the model at: sigma points (CKF, UKF), or the mean and its
+# central-difference neighbours (EKF).
+KIND_SIGMA_POINTS = 0
+KIND_DIFFERENCE_POINTS = 1
+
 # Rows of the filter's (3, m) measurement-vector buffer.
 ROW_PREDICTED = 0
 ROW_INNOVATION = 1

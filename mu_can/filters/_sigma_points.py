@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mu_can.filters._base import GaussianFilter
 from mu_can.filters._kernels import (
+    KIND_SIGMA_POINTS,
     ROW_PREDICTED,
     SLICE_PYY,
     SLICE_PYY_FACTOR,
@@ -27,6 +28,10 @@ from mu_can.filters._kernels import (
 )
 
 _jit = numba.njit(cache=True, nogil=True)
+
+# The EKF's work buffers, which sigma-point filters have none of.
+_NO_JACOBIAN = np.zeros((0, 0))
+_NO_SQUARE = np.zeros((0, 0, 0))
 
 
 @_jit
@@ -193,6 +198,7 @@ class SigmaPointFilter(GaussianFilter):
 
     _predict_kernel = staticmethod(sigma_point_predict)
     _redraw_kernel = staticmethod(redraw_sigma_points)
+    _kernel_kind = KIND_SIGMA_POINTS
 
     def __init__(
         self,
@@ -213,6 +219,10 @@ class SigmaPointFilter(GaussianFilter):
     def _rule(self, n: int) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         """Scale c of the points and their (n_points,) mean and covariance weights."""
         raise NotImplementedError
+
+    def _kernel_work(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                    NDArray[np.float64]]:
+        return self._weights, _NO_JACOBIAN, _NO_SQUARE
 
     def _correct(self, z: NDArray[np.float64], Y: NDArray[np.float64]) -> tuple[float, int]:
         return sigma_point_update(

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mu_can.filters._base import GaussianFilter
 from mu_can.filters._kernels import (
+    KIND_DIFFERENCE_POINTS,
     ROW_PREDICTED,
     SLICE_PYY,
     STATUS_NON_FINITE,
@@ -22,6 +23,9 @@ from mu_can.filters._kernels import (
 )
 
 _jit = numba.njit(cache=True, nogil=True)
+
+# The sigma-point filters' weights, which the EKF has none of.
+_NO_WEIGHTS = np.zeros((2, 0))
 
 # Cube root of the float64 machine epsilon: the step that balances the O(h^2) truncation
 # error of a central difference against its O(eps / h) round-off, for unit-scale states.
@@ -248,9 +252,14 @@ class ExtendedKalmanFilter(GaussianFilter):
 
     _predict_kernel = staticmethod(extended_predict)
     _redraw_kernel = staticmethod(extended_redraw)
+    _kernel_kind = KIND_DIFFERENCE_POINTS
 
     def _point_count(self, n: int) -> int:
         return 2 * n + 1
+
+    def _kernel_work(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                    NDArray[np.float64]]:
+        return _NO_WEIGHTS, self._jacobian, self._square
 
     def _correct(self, z: NDArray[np.float64], Y: NDArray[np.float64]) -> tuple[float, int]:
         return extended_update(

@@ -8,6 +8,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 HEADER = "t,mu_fl,mu_fr,mu_rl,mu_rr,std_fl,std_fr,std_rl,std_rr,status"
+# One row: printf-style on the arrays' Python floats, which formats them faster than an
+# f-string does numpy's scalars, to the same text.
+_ROW = "%s" + ",%.5f" * 8 + ",%d\n"
 
 
 def format_time_s(t_ns: int) -> str:
@@ -32,7 +35,4 @@ class EstimateTableWriter:
         self, t_ns: int, mu: NDArray[np.float64], std: NDArray[np.float64], status: int
     ) -> None:
         """Append the row of one step."""
-        self._stream.write(
-            f"{format_time_s(t_ns)},{mu[0]:.5f},{mu[1]:.5f},{mu[2]:.5f},{mu[3]:.5f},"
-            f"{std[0]:.5f},{std[1]:.5f},{std[2]:.5f},{std[3]:.5f},{status}\n"
-        )
+        self._stream.write(_ROW % (format_time_s(t_ns), *mu.tolist(), *std.tolist(), status))

@@ -241,6 +241,11 @@ def measure_points(
     not read. ``z_out`` is (n_points, 3).
     The yaw row uses each wheel's own lever arms (x_i, y_i): the rear-wheel terms of the
     paper's J(3,3), J(3,4) lack the 1/2 and the sign (ERRATA, eq. 12).
+
+    A wheel's force depends on the point only through its own mu and vy, so a point that
+    shares both with the first point takes that wheel's force from it: the EKF's difference
+    points then cost 20 wheel forces instead of 44. The wheels are summed in the same order
+    either way, so the result does not depend on the sharing.
     """
     m = p[P_MASS]
     iz = p[P_YAW_INERTIA]
@@ -250,23 +255,36 @@ def measure_points(
     cos_d = math.cos(delta)
     sin_d = math.sin(delta)
     drag = p[P_DRAG_HALF] * vx * abs(vx)  # eq. 1 has none; the accelerometer feels it
-    for k in range(points.shape[0]):
-        vy = points[k, vy_index] if vy_index >= 0 else u[U_VY]
-        force_x = 0.0
-        force_y = 0.0
-        moment_z = 0.0
-        for w in range(4):
-            alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
-            fx, fy = wheel_forces(p, points[k, w], u[U_FZ + w], alpha, kappa, normalised)
-            if w < 2:
-                # eq. 1: front forces rotate by the steer angle into the body frame
-                fx, fy = fx * cos_d - fy * sin_d, fx * sin_d + fy * cos_d
-            force_x += fx
-            force_y += fy
-            moment_z += p[P_WHEEL_X + w] * fy - p[P_WHEEL_Y + w] * fx
-        z_out[k, 0] = (force_x - drag) / m
-        z_out[k, 1] = force_y / m
-        z_out[k, 2] = moment_z / iz
+    n_points = points.shape[0]
+    # z_out holds the sums of body forces and moment over the wheels until the last wheel
+    for k in range(n_points):
+        z_out[k, 0] = 0.0
+        z_out[k, 1] = 0.0
+        z_out[k, 2] = 0.0
+    for w in range(4):
+        x_w = p[P_WHEEL_X + w]
+        y_w = p[P_WHEEL_Y + w]
+        first_vy = first_mu = first_fx = first_fy = 0.0
+        for k in range(n_points):
+            vy = points[k, vy_index] if vy_index >= 0 else u[U_VY]
+            mu = points[k, w]
+            if k > 0 and vy == first_vy and mu == first_mu:
+                fx, fy = first_fx, first_fy
+            else:
+                alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
+                fx, fy = wheel_forces(p, mu, u[U_FZ + w], alpha, kappa, normalised)
+                if w < 2:
+                    # eq. 1: front forces rotate by the steer angle into the body frame
+                    fx, fy = fx * cos_d - fy * sin_d, fx * sin_d + fy * cos_d
+                if k == 0:
+                    first_vy, first_mu, first_fx, first_fy = vy, mu, fx, fy
+            z_out[k, 0] += fx
+            z_out[k, 1] += fy
+            z_out[k, 2] += x_w * fy - y_w * fx
+    for k in range(n_points):
+        z_out[k, 0] = (z_out[k, 0] - drag) / m
+        z_out[k, 1] = z_out[k, 1] / m
+        z_out[k, 2] = z_out[k, 2] / iz
 
 
 @_jit

@@ -1,0 +1,113 @@
+"""One estimator step compiled whole: conditioning, time update, model at the points, update.
+
+Each compiled call from Python costs about 60 ns an array argument, and a step calls five
+kernels; run as one, the step costs a third less. The kernels are those the parts use on their
+own (:func:`~mu_can.estimator.conditioning.condition_step`, the filter's
+:func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`,
+:func:`~mu_can.vehicle.kernels.measure_points`,
+:func:`~mu_can.estimator.excitation.assess_update`), called in the same order on the same
+buffers, so the result is theirs bit for bit. What is rare and allocates — restarting a
+diverged filter, raising on a failed one — stays with the caller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from mu_can.estimator.conditioning import add_accel_bias, condition_step
+from mu_can.estimator.excitation import assess_update
+from mu_can.estimator.settings import (
+    C_BIAS_INDEX,
+    C_DIVERGENCE_GAIN,
+    C_DIVERGENCE_NIS_LIMIT,
+    C_NORMALISED,
+    C_VY_INDEX,
+)
+from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
+from mu_can.filters import compiled
+from mu_can.vehicle.kernels import measure_points
+
+_NO_UPDATE = int(NO_UPDATE)
+_NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
+_FILTER_RESET = int(Status.FILTER_RESET)
+
+
+@numba.njit(cache=True, nogil=True)
+def estimate_step(
+    t_s: float,
+    signals: NDArray[np.float64],
+    c: NDArray[np.float64],
+    p: NDArray[np.float64],
+    ring: NDArray[np.float64],
+    ring_t: NDArray[np.float64],
+    window: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    u: NDArray[np.float64],
+    z: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    speed_point: NDArray[np.float64],
+    speed_z: NDArray[np.float64],
+    y: NDArray[np.float64],
+    x_eval: NDArray[np.float64],
+    mu_jacobian: NDArray[np.float64],
+    std: NDArray[np.float64],
+    nis_mean: NDArray[np.float64],
+    kind: int,
+    point_parameter: float,
+    x: NDArray[np.float64],
+    covariance: NDArray[np.float64],
+    q: NDArray[np.float64],
+    r_cov: NDArray[np.float64],
+    variance_cap: NDArray[np.float64],
+    bounds: NDArray[np.float64],
+    at_bound: NDArray[np.bool_],
+    factor: NDArray[np.float64],
+    points: NDArray[np.float64],
+    vectors: NDArray[np.float64],
+    matrices: NDArray[np.float64],
+    pxy_t: NDArray[np.float64],
+    gain_t: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    jacobian: NDArray[np.float64],
+    square: NDArray[np.float64],
+) -> tuple[int, float, int, int]:
+    """Advance the estimate to ``t_s`` [s]; returns ``(flags, nis, predicted, updated)``.
+
+    The arguments after ``nis_mean`` are the filter's ``kernel_state``. ``flags`` are the
+    step's status bits; ``predicted`` and ``updated`` the statuses of the filter's time and
+    measurement update, for its ``account_predict`` and ``account_update`` (``updated`` is 0
+    on a step without a measurement update). A negative ``predicted`` ends the step there.
+    FILTER_RESET among the flags asks the caller to restart the filter and assess the step
+    itself: the update failed (``updated`` < 0), or the running mean of the NIS, kept in
+    ``nis_mean`` (1,), passed its limit (divergence).
+    """
+    flags = condition_step(c, p, t_s, signals, ring, ring_t, window, speed, x, u, z, r_cov, q,
+                           dx, speed_point, speed_z)
+    predicted = compiled.predict(kind, point_parameter, x, covariance, q, dx, variance_cap,
+                                 bounds, at_bound, factor, points)
+    if predicted < 0:
+        return flags, math.nan, predicted, 0
+    if flags & _NO_UPDATE:
+        for w in range(4):
+            std[w] = math.sqrt(covariance[w, w])
+        return flags | _NOT_EXCITED_ANY, math.nan, predicted, 0
+    normalised = c[C_NORMALISED] != 0.0
+    vy_index = int(c[C_VY_INDEX])
+    bias_index = int(c[C_BIAS_INDEX])
+    measure_points(points, p, u, normalised, vy_index, y)
+    if bias_index >= 0:
+        add_accel_bias(points, bias_index, y)
+    nis, updated = compiled.update(kind, point_parameter, x, covariance, points, y, z, r_cov,
+                                   bounds, at_bound, vectors, matrices, pxy_t, gain_t, weights,
+                                   jacobian, square, factor)
+    if updated < 0:
+        return flags | _FILTER_RESET, nis, predicted, updated
+    nis_mean[0] += (nis - nis_mean[0]) * c[C_DIVERGENCE_GAIN]
+    if nis_mean[0] > c[C_DIVERGENCE_NIS_LIMIT]:
+        return flags | _FILTER_RESET, nis, predicted, updated
+    flags |= assess_update(x, covariance, at_bound, p, u, c, r_cov, x_eval, mu_jacobian, std)
+    return flags, nis, predicted, updated

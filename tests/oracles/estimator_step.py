@@ -1,0 +1,54 @@
+"""The estimator step composed from its parts, each called on its own: the fused step's oracle.
+
+Conditioning, the filter's public ``predict`` and ``update`` (with their argument checks
+and exceptions), the model at the points and the assessment, in the order the ERRATA's
+filter runs them, on the estimator's own buffers. :class:`MuEstimator` runs the same parts
+as one compiled step; the two must agree bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mu_can.estimator import MuEstimator
+from mu_can.estimator.conditioning import add_accel_bias, condition_step
+from mu_can.estimator.excitation import assess_update
+from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
+from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
+from mu_can.vehicle.kernels import measure_points
+
+
+def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> int:
+    """Advance ``e`` as :meth:`MuEstimator.step` does, one part at a time; the status bits."""
+    if e._t0_ns is None:
+        e._t0_ns = t_ns
+    f = e.filter
+    flags = condition_step(
+        e._c, e._p, (t_ns - e._t0_ns) * 1e-9, signals, e._ring, e._ring_t, e._window,
+        e._speed, f.x, e._u, e._z, f.R, f.Q, e._dx, e._speed_point, e._speed_z,
+    )
+    f.predict(e._dx)
+    if flags & NO_UPDATE:
+        flags |= NOT_EXCITED_ANY
+        e.std[:] = np.sqrt(np.diagonal(f.P)[:4])
+        if flags & Status.LOW_SPEED and not e.status & Status.LOW_SPEED and e._vy_index >= 0:
+            e._reset_lateral_velocity()
+    else:
+        measure_points(f.points, e._p, e._u, e._normalised, e._vy_index, e._y)
+        if e._bias_index >= 0:
+            add_accel_bias(f.points, e._bias_index, e._y)
+        try:
+            f.update(e._z, e._y)
+            e._nis_mean[0] += (f.nis - e._nis_mean[0]) * e._c[C_DIVERGENCE_GAIN]
+            diverged = e._nis_mean[0] > e._c[C_DIVERGENCE_NIS_LIMIT]
+        except (np.linalg.LinAlgError, ValueError):
+            diverged = True
+        if diverged:
+            e._restart_filter()
+            flags |= Status.FILTER_RESET
+        flags |= assess_update(
+            f.x, f.P, f.at_bound, e._p, e._u, e._c, f.R, e._x_eval, e._jacobian, e.std,
+        )
+    e.status = int(flags)
+    return e.status
