@@ -142,6 +142,23 @@ def test_time_gap_restarts_the_input_window():
     assert estimator.step(t_ns - 10**9, signals) & Status.WARMING_UP  # time went backwards
 
 
+@pytest.mark.parametrize("outage", ["time gap", "stale inputs"])
+def test_the_speed_after_an_outage_is_taken_afresh(outage):
+    # 10 s without inputs, and the car is slower by 9 m/s when they return: the gate on the
+    # old speed must not hold the wheels off
+    estimator = MuEstimator(VEHICLE, TYRE)
+    t_ns = 0
+    for t_ns, signals, _ in drive(np.full(4, 0.6), 3.0, sine_steer(0.05, 0.5)):
+        estimator.step(t_ns, signals)
+    resume_ns = t_ns + 10**10
+    if outage == "stale inputs":
+        for k in range(1, 1000):
+            estimator.step(t_ns + k * 10**7, np.full(N_SIGNALS, np.nan))
+    for t_ns, signals, _ in drive(np.full(4, 0.6), 1.0, sine_steer(0.05, 0.5), speed_mps=8.0):
+        estimator.step(resume_ns + t_ns, signals)
+    assert estimator.vx_mps == pytest.approx(8.0, abs=0.2)
+
+
 @pytest.mark.parametrize("model", ["exact", "normalised", "auto"])
 def test_replay_is_bit_for_bit(model):
     runs = []
@@ -285,8 +302,8 @@ def test_a_yaw_rate_offset_is_not_learnt_while_turning():
 
 
 def disturbed_drive():
-    """A near-limit drive with a stale stretch, a wild yaw-rate sensor and absurd inputs:
-    every branch of the step, the filter's restarts included."""
+    """A near-limit drive with a stale stretch, a wild yaw-rate sensor and absurd inputs,
+    then a crawl after a gap: every branch of the step, the filter's restarts included."""
     for k, (t_ns, signals, _) in enumerate(drive(np.full(4, 0.6), 6.0, sine_steer(0.06, 0.5))):
         signals = signals.copy()
         if 150 <= k < 170:
@@ -296,6 +313,8 @@ def disturbed_drive():
         elif 450 <= k < 460:
             signals[Signal.ACCEL_Y] = 1e300 * (-1) ** k
         yield t_ns, signals
+    for t_ns, signals, _ in drive(np.full(4, 0.6), 2.0, sine_steer(0.05, 0.5), speed_mps=2.0):
+        yield t_ns + 7 * 10**9, signals
 
 
 @pytest.mark.parametrize("method", ["ckf", "ukf", "ekf"])
@@ -313,5 +332,5 @@ def test_the_compiled_step_is_its_parts_bit_for_bit(method, model):
         assert np.array_equal(fused.std, parts.std)
         seen |= status
     assert fused.filter.covariance_repairs == parts.filter.covariance_repairs
-    for bit in (Status.INPUTS_STALE, Status.FILTER_RESET):
+    for bit in (Status.INPUTS_STALE, Status.FILTER_RESET, Status.LOW_SPEED):
         assert seen & bit, bit

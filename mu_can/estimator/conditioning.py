@@ -163,7 +163,7 @@ def condition_step(
 
     flags = 0
     yaw_rate = centre[_YAW] - window[W_YAW_OFFSET]
-    if update_vehicle_speed(c, p, speed, dt, centre, yaw_rate, vy, centre[_SPEED]):
+    if update_vehicle_speed(c, p, speed, t_s, centre, yaw_rate, vy, centre[_SPEED]):
         flags |= _BRIDGED
     vx = speed[V_SPEED]
     if vx < c[C_MIN_SPEED]:

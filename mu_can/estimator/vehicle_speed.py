@@ -9,7 +9,10 @@ v_x rides on a_x until the wheels agree again. While every wheel may slip — br
 all-wheel-drive car accelerating — even the best wheel's slip biases the reference by as
 much as the slip the tyre model needs to see, so v_x rides on a_x throughout, taking only
 references that prove it too low (braking) or too high (driving); its variance grows
-meanwhile and the estimator weighs the slip-fed measurements by it.
+meanwhile and the estimator weighs the slip-fed measurements by it. After more than
+``max_gap_s`` without an update (inputs stale, time jumped) the observer starts again from
+the reference: the car may have stopped or sped up meanwhile, and a gate on the old speed
+would reject the true one for minutes.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from numpy.typing import NDArray
 
 from mu_can.estimator.settings import (
     C_DRIVEN_AXLE,
+    C_MAX_GAP_S,
     C_SPEED_GATE,
     C_SPEED_PROCESS_RATE,
     C_SPEED_SIGNAL_VAR,
@@ -33,7 +37,8 @@ from mu_can.vehicle.parameters import P_WHEEL_X, P_WHEEL_Y
 V_SPEED = 0  # v_x estimate [m/s]
 V_VARIANCE = 1  # its variance [m^2/s^2]
 V_STARTED = 2  # 0 until the first reference has been taken
-V_SIZE = 3
+V_LAST_T = 3  # time of the last update [s]
+V_SIZE = 4
 
 # Braking harder than this [m/s^2] means every wheel may be slipping backwards (and
 # accelerating harder than its opposite, every wheel of an all-wheel drive forwards).
@@ -66,13 +71,13 @@ def update_vehicle_speed(
     c: NDArray[np.float64],
     p: NDArray[np.float64],
     state: NDArray[np.float64],
-    dt_s: float,
+    t_s: float,
     signals: NDArray[np.float64],
     yaw_rate: float,
     vy_mps: float,
     speed_signal_mps: float,
 ) -> bool:
-    """Advance the v_x observer by one step; returns True when the wheels were not used.
+    """Advance the v_x observer to ``t_s`` [s]; returns True when the wheels were not used.
 
     ``signals`` holds the wheel speeds [m/s] in slots 0-3, road-wheel angle in slot 4 and
     a_x in slot 6 (:class:`mu_can.estimator.signals.Signal`); ``yaw_rate`` [rad/s] is
@@ -109,7 +114,9 @@ def update_vehicle_speed(
         if count > 0:
             reference /= count
         reference_var = c[C_WHEEL_SPEED_VAR]
-    if state[V_STARTED] == 0.0:
+    dt_s = t_s - state[V_LAST_T]
+    state[V_LAST_T] = t_s
+    if state[V_STARTED] == 0.0 or not 0.0 < dt_s <= c[C_MAX_GAP_S]:
         state[V_SPEED] = reference
         state[V_VARIANCE] = reference_var
         state[V_STARTED] = 1.0
