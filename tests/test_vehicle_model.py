@@ -236,6 +236,31 @@ def test_measure_points_matches_oracle(case, mus, normalised, car, tyre):
 
 
 @settings(max_examples=200)
+@given(manoeuvre, st.lists(st.floats(0.0, 1.4), min_size=5, max_size=5), st.booleans(),
+       st.sampled_from(TYRES), st.integers(0, 2**32 - 1))
+def test_points_that_share_wheels_with_the_first_give_what_each_gives_alone(
+    case, mus, normalised, tyre, seed
+):
+    # rows like an EKF's difference points (one state moved from the first row) and others
+    vx, vy, r, delta, ratios, ax, ay = case
+    p = pack_parameters(VEHICLE, tyre)
+    u = model_inputs(vx, vy, r, delta, vx * np.array(ratios), ax, ay)
+    u[U_FZ : U_FZ + 4] = vertical_loads(p, ax, ay)
+    rng = np.random.default_rng(seed)
+    first = np.array([*mus[:4], vy])
+    points = np.repeat(first[None, :], 12, axis=0)
+    for k in range(1, 11):
+        points[k, (k - 1) % 5] = mus[4] if k < 6 else rng.uniform(0.0, 1.4)
+    points[11] = rng.uniform(0.0, 1.4, size=5)
+    y = np.zeros((12, 3))
+    measure_points(points, p, u, normalised, 4, y)
+    alone = np.zeros((1, 3))
+    for k in range(12):
+        measure_points(points[k : k + 1], p, u, normalised, 4, alone)
+        assert np.array_equal(y[k], alone[0])
+
+
+@settings(max_examples=200)
 @given(manoeuvre, st.lists(st.floats(0.1, 1.3), min_size=4, max_size=4), st.booleans(),
        st.sampled_from(TYRES))
 def test_mu_jacobian_matches_finite_differences(case, mus, normalised, tyre):
