@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mu_can.decoding import OUTPUT_DBC, REFERENCE_DBC
-from mu_can.decoding.extraction import bit_field, extract
+from mu_can.decoding.extraction import bit_field, extract, frame_fields
 
 OTHER_STYLE_DBC = Path(__file__).parent / "data" / "dbc" / "other_style.dbc"
 MESSAGES = [
@@ -28,7 +28,7 @@ def test_extraction_equals_cantools(message, data):
     expected = message.decode_simple(payload, decode_choices=False, scaling=True)
     signals = [s for s in message.signals if bit_field(message, s) is not None]
     out = [0.0] * len(signals)
-    extract([bit_field(message, s) for s in signals], payload, out)
+    extract(frame_fields([bit_field(message, s) for s in signals]), payload, out)
     for signal, value in zip(signals, out, strict=True):
         assert value == pytest.approx(expected[signal.name], rel=1e-12, abs=1e-12), signal.name
 

@@ -40,7 +40,7 @@ from mu_can.decoding import e2e as e2e_
 from mu_can.decoding import units
 from mu_can.decoding.bindings import SignalBinding
 from mu_can.decoding.errors import BindingError, E2EConfigError, UnitError
-from mu_can.decoding.extraction import bit_field, extract
+from mu_can.decoding.extraction import bit_field, extract, frame_fields
 from mu_can.estimator.signals import N_SIGNALS, REQUIRED_SIGNALS, Signal
 
 REJECT_REASONS = ("wrong_dlc", "crc", "counter", "nan", "out_of_range")
@@ -96,7 +96,8 @@ class ResolvedBinding:
 class _Frame:
     """Everything the per-frame path needs for one configured message, precomputed."""
 
-    __slots__ = ("decode", "fields", "values", "length", "items", "crc", "scratch", "counter")
+    __slots__ = ("decode", "fields", "values", "length", "items", "ranges", "slots", "crc",
+                 "scratch", "counter")
 
     def __init__(
         self,
@@ -110,10 +111,12 @@ class _Frame:
         self.decode = cast(Callable[..., Mapping[str, float]], message.decode_simple)
         fields = [bit_field(message, message.get_signal_by_name(item[0])) for item in items]
         # The bound signals' bit fields, or None: then cantools decodes the frame.
-        self.fields = None if None in fields else tuple(f for f in fields if f is not None)
+        self.fields = None if None in fields else frame_fields([f for f in fields if f is not None])
         self.values = [0.0] * len(items)
         self.length = message.length
         self.items = items  # (signal name, slot, gain, minimum, maximum)
+        self.ranges = tuple((minimum, maximum) for _, _, _, minimum, maximum in items)
+        self.slots = tuple((slot, gain) for _, slot, gain, _, _ in items)
         protected = protection.profile is not e2e_.E2EProfile.NONE
         self.crc = e2e_.crc_check(protection) if protected and settings.check_crc else None
         self.scratch = bytearray(message.length)
@@ -302,14 +305,13 @@ class SignalDecoder:
             by_name = frame.decode(payload, decode_choices=False)
             for i, item in enumerate(frame.items):
                 decoded[i] = by_name[item[0]]
-        items = frame.items
-        for value, (_name, _slot, _gain, minimum, maximum) in zip(decoded, items, strict=True):
+        for value, (minimum, maximum) in zip(decoded, frame.ranges, strict=True):
             if not minimum <= value <= maximum:
                 counts[_OUT_OF_RANGE if math.isfinite(value) else _NAN] += 1
                 return False
         values = self._values
         stamps = self._t_ns
-        for value, (_name, slot, gain, _minimum, _maximum) in zip(decoded, items, strict=True):
+        for value, (slot, gain) in zip(decoded, frame.slots, strict=True):
             values[slot] = value * gain
             stamps[slot] = t_ns
         counts[_USED] += 1

@@ -53,12 +53,26 @@ def bit_field(message: Message, signal: DbcSignal) -> BitField | None:
     )
 
 
-def extract(fields: Sequence[BitField], payload: bytes | bytearray, out: list[float]) -> None:
+class FrameFields(NamedTuple):
+    """The bit fields of one message's bound signals, and whether any is big-endian."""
+
+    fields: tuple[BitField, ...]
+    big_endian: bool  # the payload is read as a big-endian integer only then
+
+
+def frame_fields(fields: Sequence[BitField]) -> FrameFields:
+    """The :class:`FrameFields` of ``fields``, in order."""
+    return FrameFields(tuple(fields), any(f.big_endian for f in fields))
+
+
+def extract(frame: FrameFields, payload: bytes | bytearray, out: list[float]) -> None:
     """Write the DBC-scaled value of each field of ``payload`` into ``out``, in order."""
     little = int.from_bytes(payload, "little")
-    big = int.from_bytes(payload, "big") if any(f.big_endian for f in fields) else 0
-    for i, (big_endian, shift, mask, sign_bit, scale, offset) in enumerate(fields):
+    big = int.from_bytes(payload, "big") if frame.big_endian else 0
+    i = 0
+    for big_endian, shift, mask, sign_bit, scale, offset in frame.fields:
         raw = ((big if big_endian else little) >> shift) & mask
         if raw & sign_bit:
             raw -= sign_bit << 1
         out[i] = raw * scale + offset
+        i += 1
