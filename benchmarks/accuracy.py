@@ -296,8 +296,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.accuracy",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
-                        help="only the configuration's own cell (the packaged one: ckf, "
-                        "auto), both scalings")
+                        help="only the configuration's own filter method and tyre-model "
+                        "form (the packaged config's: ekf, auto), both scalings")
     parser.add_argument("--scenario", action="append", choices=list(SCENARIOS),
                         help="scenario(s) to run (repeatable; default all)")
     parser.add_argument("--scaling", action="append", choices=SCALINGS,
