@@ -233,6 +233,22 @@ def test_batch_and_line_paths_agree_on_a_dirty_log(n_wanted: int) -> None:
             reference.counts.get(k, 0) for k in coarse)
 
 
+@pytest.mark.parametrize("odd_line", [
+    "(1.5) can0 1a0#0102\n",  # a wanted ID in lower case
+    "(1.5) 1A0#x 1A0#0102\n",  # a channel word that the search finds too
+])
+def test_the_sparse_search_agrees_with_the_line_path(odd_line: str) -> None:
+    lines = [format_candump_line(f) for f in random_frames(random.Random(5), 3000)]
+    lines[1500] = odd_line
+    text = "".join(lines)
+    wanted = frozenset({(0x1A0, False), (0x0C4, False), (0x130, False)})
+    fast, fast_summary = read_all(io.StringIO(text), set(wanted))
+    reference = LogSummary("reference")
+    slow = list(frames_by_line(text.splitlines(), 1, LineClassifier(reference, wanted)))
+    assert fast == slow
+    assert fast_summary.counts == reference.counts
+
+
 def test_gzip_and_overlong_garbage(tmp_path: Path) -> None:
     frames = random_frames(random.Random(4), 100)
     text = "".join(map(format_candump_line, frames))

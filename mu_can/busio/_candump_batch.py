@@ -137,41 +137,43 @@ def decode_clean_chunk(
     return CleanChunk(map(tuple.__new__, repeat(Frame), rows), n_unused)
 
 
-def sparse_patterns(wanted: frozenset[FrameKey]) -> tuple[str, ...]:
-    """The texts `` ID#`` that open the ID field of a wanted frame, in both hex cases."""
-    texts = {f"{can_id:08X}" if extended else f"{can_id:03X}" for can_id, extended in wanted}
-    return tuple(sorted({f" {t}#" for t in texts} | {f" {t.lower()}#" for t in texts}))
+def sparse_search(wanted: frozenset[FrameKey]) -> re.Pattern[str]:
+    """The search for the texts `` ID#`` that open the ID field of a wanted frame, hex digits
+    in either case.
+
+    One regular expression for all IDs scans the text once, where a ``str.find`` per ID and
+    case scans it once each: five to six times slower, for 3 IDs as for 16.
+    """
+    texts = sorted({f"{can_id:08X}" if extended else f"{can_id:03X}"
+                    for can_id, extended in wanted})
+    alternatives = ("".join(f"[{c}{c.lower()}]" if c.isalpha() else c for c in t) for t in texts)
+    return re.compile(f" (?:{'|'.join(alternatives)})#")
 
 
 def decode_sparse_chunk(
-    text: str, n_lines: int, patterns: Sequence[str], ids: IdCache,
+    text: str, n_lines: int, search: re.Pattern[str], ids: IdCache,
     resolve: Callable[[str], object],
 ) -> CleanChunk | None:
     """The frames of a chunk where wanted IDs are few, found by substring search; None if unsure.
 
     When only a few IDs are wanted, most lines are unwanted and splitting every one into words
-    is wasted: a C-level search for each wanted `` ID#`` finds the lines that matter, and only
-    those are decoded, column-wise. The other lines count as unused, as they would from their
-    ID field — the full decoder too counts any line of an unwanted ID as unused, CAN FD and
-    remote frames included. One difference is accepted: a line that opens with ``(`` but is
-    damaged beyond its ID counts as unused here, not as malformed. Whenever the shortcut could
-    differ otherwise — a line not opening with ``(``, a tab, an error frame (IDs
-    ``20000xxx``), a found line that is not a clean classic frame — this returns None and the
-    caller decodes the chunk in full.
+    is wasted: ``search`` (:func:`sparse_search`) finds the `` ID#`` of the lines that
+    matter, and only those are decoded, column-wise. The other lines count as unused, as they
+    would from their ID field — the full decoder too counts any line of an unwanted ID as
+    unused, CAN FD and remote frames included. One difference is accepted: a line that opens
+    with ``(`` but is damaged beyond its ID counts as unused here, not as malformed. Whenever
+    the shortcut could differ otherwise — a line not opening with ``(``, a tab, an error frame
+    (IDs ``20000xxx``), a found line that is not a clean classic frame — this returns None
+    and the caller decodes the chunk in full.
     """
     if not text.startswith("(") or text.count("\n(") != n_lines - 1 or "\t" in text:
         return None
     if _ERROR_FRAME_ID in text:
         return None
-    starts: list[int] = []
-    for pattern in patterns:
-        at = text.find(pattern)
-        while at >= 0:
-            starts.append(text.rfind("\n", 0, at) + 1)
-            at = text.find(pattern, at + len(pattern))
+    # A line found twice has a '#' outside its data word, which decode_clean_chunk rejects.
+    starts = [text.rfind("\n", 0, match.start()) + 1 for match in search.finditer(text)]
     if not starts:
         return CleanChunk(iter(()), n_lines)
-    starts.sort()
     wanted_text = "".join(text[start : text.index("\n", start) + 1] for start in starts)
     result = decode_clean_chunk(wanted_text, len(starts), ids, resolve, careful=True)
     if not isinstance(result, CleanChunk) or result.n_unused:

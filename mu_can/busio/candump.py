@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import gzip
 import os
+import re
 import zlib
 from collections.abc import Iterable, Iterator
 from itertools import chain
@@ -29,7 +30,7 @@ from mu_can.busio._candump_batch import (
     CleanChunk,
     decode_clean_chunk,
     decode_sparse_chunk,
-    sparse_patterns,
+    sparse_search,
 )
 from mu_can.busio._candump_lines import (
     LineClassifier,
@@ -67,18 +68,18 @@ def _chunk_runs(
     lineno: int,
     classifier: LineClassifier,
     retries: list[int],
-    patterns: tuple[str, ...] = (),
+    search: re.Pattern[str] | None = None,
 ) -> Iterator[Iterator[Frame]]:
     """Yield the frame iterators of whole lines ``text``, numbered from ``lineno``.
 
-    With ``patterns`` (few wanted IDs), the chunk first tries ``decode_sparse_chunk``. Clean
+    With a ``search`` (few wanted IDs), the chunk first tries ``decode_sparse_chunk``. Clean
     runs of lines go through ``decode_clean_chunk``; each line it rejects goes alone
     through the per-line path, with the lines before it retried and those after it continued,
     until ``retries[0]`` is used up and the rest of the chunk goes line by line.
     """
     summary = classifier.summary
-    if patterns:
-        sparse = decode_sparse_chunk(text, n_lines, patterns, classifier.ids, classifier.resolve_id)
+    if search is not None:
+        sparse = decode_sparse_chunk(text, n_lines, search, classifier.ids, classifier.resolve_id)
         if sparse is not None:
             summary.records += n_lines
             summary.frames += n_lines - sparse.n_unused
@@ -137,7 +138,7 @@ def _frame_runs(
     """
     summary = classifier.summary
     wanted = classifier.wanted
-    patterns = sparse_patterns(wanted) if wanted and len(wanted) <= _MAX_SPARSE_IDS else ()
+    search = sparse_search(wanted) if wanted and len(wanted) <= _MAX_SPARSE_IDS else None
     try:
         stream = _open_text(source) if isinstance(source, str | os.PathLike) else source
     except OSError as exc:
@@ -165,7 +166,7 @@ def _frame_runs(
             text = carry + block[:end] if carry else block[:end]
             carry = block[end:]
             n_lines = text.count("\n")
-            yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], patterns)
+            yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], search)
             lineno += n_lines
         if overlong:
             summary.note(MALFORMED, lineno)
