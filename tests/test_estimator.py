@@ -199,8 +199,9 @@ def test_step_allocates_nothing(model):
 
     growth_over(n)  # warm-up: every branch of the step has run once
     short, long = growth_over(n), growth_over(10 * n)
-    # what stays is the handful of floats the last step left in attributes, not a per-step cost
-    assert long <= short <= 256
+    # what stays is the handful of floats the last step left in attributes (which of them are
+    # new objects varies by a float or two), not a per-step cost: 10x the steps, not 10x held
+    assert short <= 256 and long <= short + 64
 
 
 @pytest.mark.parametrize("model", ["exact", "auto"])
@@ -330,6 +331,8 @@ def test_the_compiled_step_is_its_parts_bit_for_bit(method, model):
         assert np.array_equal(fused.filter.x, parts.filter.x)
         assert np.array_equal(fused.filter.P, parts.filter.P)
         assert np.array_equal(fused.std, parts.std)
+        assert np.array_equal(fused.innovation_log_likelihood, parts.innovation_log_likelihood,
+                              equal_nan=True)
         seen |= status
     assert fused.filter.covariance_repairs == parts.filter.covariance_repairs
     for bit in (Status.INPUTS_STALE, Status.FILTER_RESET, Status.LOW_SPEED):

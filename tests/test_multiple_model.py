@@ -16,7 +16,9 @@ from mu_can.estimator import (
     MultipleModelEstimator,
     make_estimator,
 )
-from mu_can.estimator.multiple_model import innovation_log_likelihood, mix_estimates
+from mu_can.estimator.multiple_model import mix_estimates
+from mu_can.filters._kernels import SLICE_PYY_FACTOR
+from mu_can.filters.compiled import innovation_log_likelihood
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 from tests.own_model_drive import drive, sine_steer
 
@@ -100,8 +102,9 @@ def test_log_likelihood_differences_match_scipy(innovations, scale_a, scale_b, c
     s_a, s_b = covariance(scale_a), covariance(scale_b)
 
     def ours(nu: np.ndarray, s: np.ndarray) -> float:
-        return innovation_log_likelihood(float(nu @ np.linalg.solve(s, nu)),
-                                         np.linalg.cholesky(s))
+        matrices = np.zeros((2, 3, 3))
+        matrices[SLICE_PYY_FACTOR] = np.linalg.cholesky(s)
+        return innovation_log_likelihood(float(nu @ np.linalg.solve(s, nu)), matrices)
 
     expected = (multivariate_normal(np.zeros(3), s_b).logpdf(nu_b)
                 - multivariate_normal(np.zeros(3), s_a).logpdf(nu_a))

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.estimator.conditioning import W_SIZE, W_YAW_OFFSET
-from mu_can.estimator.excitation import assess_update
 from mu_can.estimator.settings import EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
@@ -18,7 +19,6 @@ from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_pa
 
 _NO_UPDATE = int(NO_UPDATE)
 _LOW_SPEED = int(Status.LOW_SPEED)
-_FILTER_RESET = int(Status.FILTER_RESET)
 
 Filter = CubatureKalmanFilter | UnscentedKalmanFilter | ExtendedKalmanFilter
 
@@ -39,7 +39,8 @@ class MuEstimator:
     - ``std`` (4,): its one-sigma uncertainty,
     - ``status``: the :class:`~mu_can.estimator.status.Status` bits of the step,
     - ``vx_mps``, ``vy_mps``: the speeds the model used,
-    - ``yaw_rate_offset_radps``: the yaw-rate sensor's offset, learnt while driving straight.
+    - ``yaw_rate_offset_radps``: the yaw-rate sensor's offset, learnt while driving straight,
+    - ``innovation_log_likelihood``: ln N(nu; 0, S) of the step's update, up to its constant.
 
     Parameters
     ----------
@@ -115,8 +116,12 @@ class MuEstimator:
         self._step_state = (
             self._c, self._p, self._ring, self._ring_t, self._window, self._speed, self._u,
             self._z, self._dx, self._speed_point, self._speed_z, self._y, self._x_eval,
-            self._jacobian, self.std, self._nis_mean, *self.filter.kernel_state,
+            self._jacobian, self.std, self._nis_mean, self._x0, self._p0,
+            *self.filter.kernel_state,
         )
+        self.innovation_log_likelihood = math.nan
+        """ln N(nu; 0, S) of the last step's measurement update, up to its constant; NaN
+        after a step without one."""
 
     def _make_filter(
         self,
@@ -178,33 +183,18 @@ class MuEstimator:
         """
         if self._t0_ns is None:
             self._t0_ns = t_ns
-        flags, nis, predicted, updated = estimate_step(
+        flags, nis, self.innovation_log_likelihood, predicted, updated = estimate_step(
             (t_ns - self._t0_ns) * 1e-9, signals, *self._step_state
         )
         f = self.filter
         f.account_predict(predicted)  # raises on a failed time update, as predict() does
-        if flags & _NO_UPDATE:
-            if flags & _LOW_SPEED and not self.status & _LOW_SPEED and self._vy_index >= 0:
-                self._reset_lateral_velocity()
-        else:
-            if updated >= 0:
+        if not flags & _NO_UPDATE:
+            if updated >= 0:  # a failed update changed nothing the filter keeps count of
                 f.account_update(nis, updated)
-            if flags & _FILTER_RESET:
-                # the update failed or diverged: an estimate that cannot be trusted restarts
-                # from the prior, and says so
-                self._restart_filter()
-                flags |= assess_update(
-                    f.x, f.P, f.at_bound, self._p, self._u, self._c, f.R, self._x_eval,
-                    self._jacobian, self.std,
-                )
+        elif flags & _LOW_SPEED and not self.status & _LOW_SPEED and self._vy_index >= 0:
+            self._reset_lateral_velocity()
         self.status = flags
         return flags
-
-    def _restart_filter(self) -> None:
-        """Put the filter back to its prior mean and covariance."""
-        self.filter.P = self._p0  # first: the points are redrawn from it on each assignment
-        self.filter.x = self._x0
-        self._nis_mean[0] = 0.0
 
     def _reset_lateral_velocity(self) -> None:
         """On entering standstill or creep, where v_y is 0: restart its state from the prior."""

@@ -33,19 +33,6 @@ _NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
 
 
 @numba.njit(cache=True, nogil=True)
-def innovation_log_likelihood(nis: float, innovation_factor: NDArray[np.float64]) -> float:
-    """ln N(nu; 0, S) up to the constant shared by both forms: -(nu' S^-1 nu + ln det S) / 2.
-
-    ``nis`` is nu' S^-1 nu and ``innovation_factor`` the lower Cholesky factor L of S, both
-    as the filter's update left them: ln det S = 2 sum ln L_ii.
-    """
-    log_det = 0.0
-    for i in range(innovation_factor.shape[0]):
-        log_det += 2.0 * math.log(innovation_factor[i, i])
-    return -0.5 * (nis + log_det)
-
-
-@numba.njit(cache=True, nogil=True)
 def mix_estimates(
     weight: float,
     mu_a: NDArray[np.float64],
@@ -126,10 +113,8 @@ class MultipleModelEstimator:
         normalised_status = self.normalised.step(t_ns, signals)
         updated = not (exact_status | normalised_status) & _NO_EVIDENCE
         if updated and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
-            e = self.exact.filter
-            n = self.normalised.filter
-            gain = (innovation_log_likelihood(n.nis, n.innovation_covariance_factor)
-                    - innovation_log_likelihood(e.nis, e.innovation_covariance_factor))
+            gain = (self.normalised.innovation_log_likelihood
+                    - self.exact.innovation_log_likelihood)
             self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
             self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
         self._mix()

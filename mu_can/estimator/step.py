@@ -6,8 +6,10 @@ own (:func:`~mu_can.estimator.conditioning.condition_step`, the filter's
 :func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`,
 :func:`~mu_can.vehicle.kernels.measure_points`,
 :func:`~mu_can.estimator.excitation.assess_update`), called in the same order on the same
-buffers, so the result is theirs bit for bit. What is rare and allocates — restarting a
-diverged filter, raising on a failed one — stays with the caller.
+buffers, so the result is theirs bit for bit. A filter that fails or diverges restarts from
+its prior inside the step too: a rare path that called a kernel from Python would load it
+from the cache at its first use, inside some later loop period. Raising on a failed time
+update stays with the caller.
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ def estimate_step(
     mu_jacobian: NDArray[np.float64],
     std: NDArray[np.float64],
     nis_mean: NDArray[np.float64],
+    x_prior: NDArray[np.float64],
+    covariance_prior: NDArray[np.float64],
     kind: int,
     point_parameter: float,
     x: NDArray[np.float64],
@@ -74,27 +78,30 @@ def estimate_step(
     weights: NDArray[np.float64],
     jacobian: NDArray[np.float64],
     square: NDArray[np.float64],
-) -> tuple[int, float, int, int]:
-    """Advance the estimate to ``t_s`` [s]; returns ``(flags, nis, predicted, updated)``.
+) -> tuple[int, float, float, int, int]:
+    """Advance the estimate to ``t_s`` [s]; returns ``(flags, nis, log_likelihood, predicted,
+    updated)``.
 
-    The arguments after ``nis_mean`` are the filter's ``kernel_state``. ``flags`` are the
-    step's status bits; ``predicted`` and ``updated`` the statuses of the filter's time and
-    measurement update, for its ``account_predict`` and ``account_update`` (``updated`` is 0
-    on a step without a measurement update). A negative ``predicted`` ends the step there.
-    FILTER_RESET among the flags asks the caller to restart the filter and assess the step
-    itself: the update failed (``updated`` < 0), or the running mean of the NIS, kept in
-    ``nis_mean`` (1,), passed its limit (divergence).
+    The arguments after ``covariance_prior`` are the filter's ``kernel_state``. ``flags`` are
+    the step's status bits; ``nis`` and ``log_likelihood`` (:func:`~mu_can.filters.compiled.
+    innovation_log_likelihood`) those of the measurement update, NaN without one;
+    ``predicted`` and ``updated`` the statuses of the filter's time and measurement update,
+    for its ``account_predict`` and ``account_update`` (``updated`` is 0 on a step without a
+    measurement update). A negative ``predicted`` ends the step there. With FILTER_RESET among
+    the flags the update failed (``updated`` < 0) or the running mean of the NIS, kept in
+    ``nis_mean`` (1,), passed its limit (divergence): the filter then restarted from
+    ``x_prior`` and ``covariance_prior``, and the step was assessed on the restarted filter.
     """
     flags = condition_step(c, p, t_s, signals, ring, ring_t, window, speed, x, u, z, r_cov, q,
                            dx, speed_point, speed_z)
     predicted = compiled.predict(kind, point_parameter, x, covariance, q, dx, variance_cap,
                                  bounds, at_bound, factor, points)
     if predicted < 0:
-        return flags, math.nan, predicted, 0
+        return flags, math.nan, math.nan, predicted, 0
     if flags & _NO_UPDATE:
         for w in range(4):
             std[w] = math.sqrt(covariance[w, w])
-        return flags | _NOT_EXCITED_ANY, math.nan, predicted, 0
+        return flags | _NOT_EXCITED_ANY, math.nan, math.nan, predicted, 0
     normalised = c[C_NORMALISED] != 0.0
     vy_index = int(c[C_VY_INDEX])
     bias_index = int(c[C_BIAS_INDEX])
@@ -104,10 +111,17 @@ def estimate_step(
     nis, updated = compiled.update(kind, point_parameter, x, covariance, points, y, z, r_cov,
                                    bounds, at_bound, vectors, matrices, pxy_t, gain_t, weights,
                                    jacobian, square, factor)
-    if updated < 0:
-        return flags | _FILTER_RESET, nis, predicted, updated
-    nis_mean[0] += (nis - nis_mean[0]) * c[C_DIVERGENCE_GAIN]
-    if nis_mean[0] > c[C_DIVERGENCE_NIS_LIMIT]:
-        return flags | _FILTER_RESET, nis, predicted, updated
+    log_likelihood = math.nan
+    if updated >= 0:
+        log_likelihood = compiled.innovation_log_likelihood(nis, matrices)
+        nis_mean[0] += (nis - nis_mean[0]) * c[C_DIVERGENCE_GAIN]
+    if updated < 0 or nis_mean[0] > c[C_DIVERGENCE_NIS_LIMIT]:
+        # an estimate that cannot be trusted restarts from the prior, and says so; the prior
+        # was checked positive definite at construction, so its redraw cannot fail
+        x[:] = x_prior
+        covariance[:, :] = covariance_prior
+        compiled.redraw(kind, point_parameter, x, covariance, factor, points)
+        nis_mean[0] = 0.0
+        flags |= _FILTER_RESET
     flags |= assess_update(x, covariance, at_bound, p, u, c, r_cov, x_eval, mu_jacobian, std)
-    return flags, nis, predicted, updated
+    return flags, nis, log_likelihood, predicted, updated

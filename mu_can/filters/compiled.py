@@ -6,18 +6,25 @@ about 60 ns an array argument). The caller passes :attr:`GaussianFilter.kernel_s
 <mu_can.filters._base.GaussianFilter.kernel_state>` through to :func:`predict` and
 :func:`update` in the order :data:`KERNEL_STATE_FIELDS` gives, then hands the statuses back
 to the filter object (``account_predict``, ``account_update``), which raises exactly as its
-own ``predict`` and ``update`` would.
+own ``predict`` and ``update`` would. :func:`redraw` is what assigning ``x`` and ``P`` does
+after the copy, for a caller that restarts the filter inside its compiled step.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.filters._kernels import KIND_DIFFERENCE_POINTS
-from mu_can.filters._sigma_points import sigma_point_predict, sigma_point_update
-from mu_can.filters.extended import extended_predict, extended_update
+from mu_can.filters._kernels import KIND_DIFFERENCE_POINTS, SLICE_PYY_FACTOR
+from mu_can.filters._sigma_points import (
+    redraw_sigma_points,
+    sigma_point_predict,
+    sigma_point_update,
+)
+from mu_can.filters.extended import extended_predict, extended_redraw, extended_update
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -81,3 +88,33 @@ def update(
                                pxy_t, gain_t, jacobian, square, factor, point_parameter)
     return sigma_point_update(x, p, points, y, z, r, weights, bounds, at_bound, vectors,
                               matrices, pxy_t, gain_t, factor, point_parameter)
+
+
+@_jit
+def redraw(
+    kind: int,
+    point_parameter: float,
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    factor: NDArray[np.float64],
+    points: NDArray[np.float64],
+) -> int:
+    """Redraw the points of the filter ``kind`` for its current (x, P), as assigning ``x`` or
+    ``P`` does; the status of its own redraw kernel."""
+    if kind == KIND_DIFFERENCE_POINTS:
+        return extended_redraw(x, p, factor, point_parameter, points)
+    return redraw_sigma_points(x, p, factor, point_parameter, points)
+
+
+@_jit
+def innovation_log_likelihood(nis: float, matrices: NDArray[np.float64]) -> float:
+    """ln N(nu; 0, S) of the last update up to its constant: -(nu' S^-1 nu + ln det S) / 2.
+
+    ``nis`` is nu' S^-1 nu as the update returned it; ``matrices`` the filter's buffer, which
+    holds the lower Cholesky factor L of S the update solved with: ln det S = 2 sum ln L_ii.
+    """
+    factor = matrices[SLICE_PYY_FACTOR]
+    log_det = 0.0
+    for i in range(factor.shape[0]):
+        log_det += 2.0 * math.log(factor[i, i])
+    return -0.5 * (nis + log_det)

@@ -8,6 +8,8 @@ as one compiled step; the two must agree bit for bit.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -29,6 +31,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
         e._speed, f.x, e._u, e._z, f.R, f.Q, e._dx, e._speed_point, e._speed_z,
     )
     f.predict(e._dx)
+    e.innovation_log_likelihood = math.nan
     if flags & NO_UPDATE:
         flags |= NOT_EXCITED_ANY
         e.std[:] = np.sqrt(np.diagonal(f.P)[:4])
@@ -40,12 +43,19 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             add_accel_bias(f.points, e._bias_index, e._y)
         try:
             f.update(e._z, e._y)
+            log_det = 0.0
+            for i in range(3):
+                log_det += 2.0 * math.log(f.innovation_covariance_factor[i, i])
+            e.innovation_log_likelihood = -0.5 * (f.nis + log_det)
             e._nis_mean[0] += (f.nis - e._nis_mean[0]) * e._c[C_DIVERGENCE_GAIN]
             diverged = e._nis_mean[0] > e._c[C_DIVERGENCE_NIS_LIMIT]
         except (np.linalg.LinAlgError, ValueError):
+            e.innovation_log_likelihood = math.nan
             diverged = True
-        if diverged:
-            e._restart_filter()
+        if diverged:  # restart from the prior
+            f.P = e._p0
+            f.x = e._x0
+            e._nis_mean[0] = 0.0
             flags |= Status.FILTER_RESET
         flags |= assess_update(
             f.x, f.P, f.at_bound, e._p, e._u, e._c, f.R, e._x_eval, e._jacobian, e.std,
