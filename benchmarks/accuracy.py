@@ -170,8 +170,8 @@ def _simulate_args(args: tuple[Path, str, str, int, float | None, str]) -> Path:
 
 _COLUMNS = (
     ("scenario", 18), ("scaling", 7), ("method", 6), ("model", 10), ("settle s", 8),
-    ("resettle", 8), ("ss err%", 7), ("band +-", 7), ("cov%", 5), ("avail%", 6),
-    ("cw%", 5), ("cw-unex%", 8), ("goal", 4),
+    ("resettle", 8), ("ss err%", 7), ("band +-", 7), ("road%", 5), ("cov%", 5),
+    ("avail%", 6), ("cw%", 5), ("cw-unex%", 8), ("goal", 4),
 )
 
 
@@ -209,7 +209,7 @@ def format_table(results: Sequence[CellResult]) -> list[str]:
     for r in results:
         c = r.cell
         if r.score is None:
-            lines.append(_row([c.scenario, c.scaling, c.method, c.model, *["-"] * 8, "ERR"])
+            lines.append(_row([c.scenario, c.scaling, c.method, c.model, *["-"] * 9, "ERR"])
                          + f"  {r.error}")
             continue
         s = r.score
@@ -221,6 +221,7 @@ def format_table(results: Sequence[CellResult]) -> list[str]:
             c.scenario, c.scaling, c.method, c.model,
             _s(s.worst_settle()), _s(s.worst_resettle()),
             _s(100 * s.worst("steady_error")), _s(s.worst("band_abs"), 2),
+            _s(100 * s.road[-1].steady_error),
             _s(100 * min(w.coverage for w in wheels), 0),
             _s(100 * min(w.availability for w in wheels), 0),
             _s(100 * max(w.confidently_wrong for w in wheels)),
@@ -234,8 +235,8 @@ def format_table(results: Sequence[CellResult]) -> list[str]:
 
 _SEED_COLUMNS = (
     ("scenario", 18), ("scaling", 7), ("method", 6), ("model", 10), ("settle med", 10),
-    ("worst", 6), ("ss err% med", 11), ("worst", 6), ("cov% min", 8), ("cw% max", 7),
-    ("goals met", 9),
+    ("worst", 6), ("ss err% med", 11), ("worst", 6), ("road% med", 9), ("cov% min", 8),
+    ("cw% max", 7), ("goals met", 9),
 )
 
 
@@ -261,6 +262,7 @@ def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
         scores = [r.score for r in per_seed if r.score is not None]
         settle = [s.worst_settle() for s in scores]
         steady = [100 * s.worst("steady_error") for s in scores]
+        road = [100 * s.road[-1].steady_error for s in scores]
         coverage = [100 * min(w.coverage for w in s.wheels) for s in scores]
         wrong = [100 * max(w.confidently_wrong for w in s.wheels) for s in scores]
         met = sum(1 for r in per_seed if r.score is not None and all(g.met for g in r.goals))
@@ -268,7 +270,8 @@ def format_seed_summary(runs: Sequence[Sequence[CellResult]]) -> list[str]:
             cell.scenario, cell.scaling, cell.method, cell.model,
             _s(median_over_seeds(settle)), _s(max(settle, default=math.nan)),
             _s(median_over_seeds(steady)), _s(max(steady, default=math.nan)),
-            _s(min(coverage, default=math.nan), 0), _s(max(wrong, default=math.nan)),
+            _s(median_over_seeds(road)), _s(min(coverage, default=math.nan), 0),
+            _s(max(wrong, default=math.nan)),
             f"{met}/{len(per_seed)}",
         ], _SEED_COLUMNS))
     return lines
@@ -278,7 +281,9 @@ LEGEND = """\
 settle s: worst wheel, from its first physical excitation (truth util >= {util:g}) to staying within
 +-5 % of the truth (never: outside at the end); resettle: the same after mu_step's change.
 ss err% / band +-: mean relative / largest absolute error after settling, worst wheel, last
-segment (not settled: the last third). cov%: 2-sigma coverage, worst wheel. avail%: share with
+segment (not settled: the last third). road%: the same of the four wheels' mean against the
+mean of their truths (the road's mu, free of the left-right difference). cov%: 2-sigma
+coverage, worst wheel. avail%: share with
 the wheel's NOT_EXCITED bit clear, worst wheel. cw%: std < 0.05 and |error| > 0.1, worst
 wheel; cw-unex%: the same on physically unexcited rows. Goals: mu_can/evaluation/goals.py."""
 

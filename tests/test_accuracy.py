@@ -123,6 +123,19 @@ def test_mu_step_re_settling_counts_from_the_first_excitation_after_the_step() -
     assert not {g.name: g.met for g in check_goals("mu_step", late)}["re-settle<=2s"]
 
 
+def test_the_road_score_is_the_four_wheels_mean_against_theirs() -> None:
+    # opposite errors left and right: every wheel 10 % off, the road's mu exact
+    t = _grid(10.0)
+    est, truth = _series(t, mu=np.tile([0.66, 0.54, 0.66, 0.54], (t.size, 1)), std=0.1)
+    score = score_run(est, truth)
+    assert score.worst("steady_error") == pytest.approx(0.1)
+    assert score.road[-1].steady_error == pytest.approx(0.0, abs=1e-12)
+    assert score.road[-1].settle_s == 0.0
+    # one wheel 20 % low: the road 5 % low
+    est, truth = _series(t, mu=np.tile([0.48, 0.6, 0.6, 0.6], (t.size, 1)), std=0.1)
+    assert score_run(est, truth).road[-1].steady_error == pytest.approx(0.05)
+
+
 def test_availability_follows_each_wheels_not_excited_bit() -> None:
     t = _grid(4.0)
     status = np.where(t < 1.0, int(NOT_EXCITED_ANY), int(Status.NOT_EXCITED_RR))

@@ -254,6 +254,10 @@ class RunScore:
     wheels: tuple[WheelScore, WheelScore, WheelScore, WheelScore]
     splits: tuple[SplitScore, SplitScore]
     duration_s: float
+    road: tuple[SegmentScore, ...]
+    """The segments of the road's mu: the mean of the four estimates against the mean of the
+    four truths, the clock started by the first excitation of any wheel. What the wheels
+    share, free of the left-right difference a drive may barely inform."""
 
     def worst_settle(self) -> float:
         """Largest settling time of the wheels' first segments (after the first excitation).
@@ -349,4 +353,7 @@ def score_run(est: EstimateSeries, truth: TruthSeries, *, band: float = BAND,
         onsets = [o for o in onsets if not math.isnan(o)]
         start = min(onsets) if onsets else math.nan
         splits.append(split_score(t, est, aligned, left, right, start, min_speed))
-    return RunScore(tuple(wheels), tuple(splits), float(t[-1] - t[0]))  # type: ignore[arg-type]
+    any_excited = np.any(aligned.util >= util_threshold, axis=1, keepdims=False)
+    road = _segment_scores(t, est.mu.mean(axis=1), aligned.mu.mean(axis=1), any_excited, band)
+    return RunScore(tuple(wheels), tuple(splits),  # type: ignore[arg-type]
+                    float(t[-1] - t[0]), road)
