@@ -1,7 +1,7 @@
 """One estimator step compiled whole: conditioning, time update, model at the points, update.
 
 Each compiled call from Python costs about 60 ns an array argument, and a step calls five
-kernels; run as one, the step costs a third less. The kernels are those the parts use on their
+kernels; run as one, the step costs a quarter less. The kernels are those the parts use on their
 own (:func:`~mu_can.estimator.conditioning.condition_step`, the filter's
 :func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`,
 :func:`~mu_can.vehicle.kernels.measure_points`,
