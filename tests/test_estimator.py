@@ -142,6 +142,34 @@ def test_time_gap_restarts_the_input_window():
     assert estimator.step(t_ns - 10**9, signals) & Status.WARMING_UP  # time went backwards
 
 
+def vx_error_while_braking(share: float) -> float:
+    """Mean |v_x - truth| [m/s] over a brake pulse with every wheel at -1.5 % slip, the
+    accelerometer reading 0.3 m/s^2 too much deceleration: the integration drifts low, and
+    the fastest wheel, slipping too, holds v_x up."""
+    estimator = MuEstimator(VEHICLE, TYRE, EstimatorSettings(braking_reference_share=share))
+    errors, truths = [], []
+    for t_ns, signals, truth in drive(np.full(4, 0.9), 4.0, lambda t: 0.0,
+                                      slip=lambda t: -0.015 if t >= 2.0 else 0.0):
+        signals = signals.copy()
+        signals[Signal.ACCEL_X] -= 0.3
+        estimator.step(t_ns, signals)
+        truths.append(truth[0])
+        # the inputs are taken at the centre of the 80 ms window: 4 steps back
+        if t_ns >= 2_500_000_000:
+            errors.append(abs(estimator.vx_mps - truths[-5]))
+    return float(np.mean(errors))
+
+
+def test_the_braking_reference_is_corrected_for_its_own_slip():
+    # all four wheels slip alike, so the fastest one too: taken as rolling freely it holds
+    # v_x its whole slip low; with share 0.5 of the deceleration, half of it is taken off
+    free, corrected = vx_error_while_braking(0.0), vx_error_while_braking(0.5)
+    assert free > 0.1  # 1.5 % of about 15 m/s
+    assert corrected < 0.75 * free
+    with pytest.raises(ValueError, match="braking_reference_share"):
+        EstimatorSettings(braking_reference_share=1.5)
+
+
 @pytest.mark.parametrize("outage", ["time gap", "stale inputs"])
 def test_the_speed_after_an_outage_is_taken_afresh(outage):
     # 10 s without inputs, and the car is slower by 9 m/s when they return: the gate on the

@@ -97,6 +97,8 @@ filter:                            # the estimator's tuning; every other key as 
 #   speed_signal_noise_mps: 0.05
 #   speed_process_noise_mps2: 0.3
 #   speed_gate_sigma: 4.0
+#   braking_reference_share: 0.5       # braking: the fastest wheel's share of its load's part
+#                                      # of the deceleration, whose slip corrects v_x; 0: none
 #   max_gap_s: 0.5                     # a longer step gap restarts the input window
 #   excitation_std: 0.05               # a wheel is excited when its information would bring
 #   excitation_time_s: 1.0             # its std to excitation_std within excitation_time_s

@@ -38,7 +38,8 @@ C_PLAUSIBILITY_GAIN = 21
 C_YAW_OFFSET_SAMPLES = 22  # straight-running samples the yaw-rate offset averages over
 C_DIVERGENCE_GAIN = 23  # gain of the running mean of the NIS, the divergence test
 C_DIVERGENCE_NIS_LIMIT = 24
-C_SIZE = 25
+C_BRAKING_REFERENCE_SHARE = 25
+C_SIZE = 26
 
 _DRIVEN_AXLE_CODE = {"front": 0.0, "rear": 1.0, "all": 2.0}
 
@@ -93,6 +94,12 @@ class EstimatorSettings:
     speed_process_noise_mps2: float = 0.3
     """Noise density of the a_x integration that bridges wheel slip [m/s^2 / sqrt(Hz)]."""
     speed_gate_sigma: float = 4.0
+    braking_reference_share: float = 0.5
+    """While braking: the share of its load's part of the deceleration that the fastest
+    wheel, v_x's reference, is taken to carry. That wheel still slips, by about
+    share * a_x / (g c_x) in the linear range, and the reference is corrected for it; 0 takes
+    it as rolling freely. Uncorrected, v_x rides 0.2 % low through a brake pulse, a tenth of
+    the slip the braking force is read from."""
     max_gap_s: float = 0.5
     """A step gap longer than this restarts the input window (status WARMING_UP)."""
     excitation_std: float = 0.05
@@ -133,6 +140,8 @@ class EstimatorSettings:
             raise ValueError("mu bounds must satisfy 0 < mu_min < mu_max")
         if not self.mu_min <= self.mu_initial <= self.mu_max:
             raise ValueError("mu_initial must lie within [mu_min, mu_max]")
+        if self.braking_reference_share > 1:
+            raise ValueError("braking_reference_share must lie within [0, 1]")
         for name in ("mu_initial_std", "accel_noise_mps2", "yaw_rate_noise_radps",
                      "wheel_speed_noise_mps", "speed_signal_noise_mps", "excitation_std",
                      "excitation_time_s", "yaw_acceleration_window_s", "vy_initial_std_mps",
@@ -194,6 +203,7 @@ def pack_settings(
     c[C_YAW_OFFSET_SAMPLES] = round(settings.yaw_rate_offset_time_s * rate_hz)
     c[C_DIVERGENCE_GAIN] = min(1.0, 1.0 / (settings.divergence_window_s * rate_hz))
     c[C_DIVERGENCE_NIS_LIMIT] = settings.divergence_nis_limit
+    c[C_BRAKING_REFERENCE_SHARE] = settings.braking_reference_share
     # information per step whose accumulation over excitation_time_s gives excitation_std
     c[C_INFORMATION_MIN] = 1.0 / (
         settings.excitation_std**2 * settings.excitation_time_s * rate_hz

@@ -9,7 +9,9 @@ v_x rides on a_x until the wheels agree again. While every wheel may slip — br
 all-wheel-drive car accelerating — even the best wheel's slip biases the reference by as
 much as the slip the tyre model needs to see, so v_x rides on a_x throughout, taking only
 references that prove it too low (braking) or too high (driving); its variance grows
-meanwhile and the estimator weighs the slip-fed measurements by it. After more than
+meanwhile and the estimator weighs the slip-fed measurements by it. The braking reference
+is corrected for the slip its own share of the braking gives it
+(``braking_reference_share``). After more than
 ``max_gap_s`` without an update (inputs stale, time jumped) the observer starts again from
 the reference: the car may have stopped or sped up meanwhile, and a gate on the old speed
 would reject the true one for minutes.
@@ -24,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.estimator.settings import (
+    C_BRAKING_REFERENCE_SHARE,
     C_DRIVEN_AXLE,
     C_MAX_GAP_S,
     C_SPEED_GATE,
@@ -31,7 +34,7 @@ from mu_can.estimator.settings import (
     C_SPEED_SIGNAL_VAR,
     C_WHEEL_SPEED_VAR,
 )
-from mu_can.vehicle.parameters import P_WHEEL_X, P_WHEEL_Y
+from mu_can.vehicle.parameters import GRAVITY_MPS2, P_CX_PER_LOAD, P_WHEEL_X, P_WHEEL_Y
 
 # Slots of the observer's state array.
 V_SPEED = 0  # v_x estimate [m/s]
@@ -45,6 +48,8 @@ V_SIZE = 4
 _BRAKING_MPS2 = -0.5
 # While every wheel may slip, a reference must beat the prediction by this many sigma.
 _NOISE_MARGIN = 2.0
+# The braking reference's slip correction is a linear-range estimate: never beyond this.
+_KAPPA_MIN = -0.2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -113,6 +118,10 @@ def update_vehicle_speed(
                 count += 1
         if count > 0:
             reference /= count
+        if braking:
+            # the fastest braked wheel still slips (linear range), kappa = v_w / v - 1 < 0
+            kappa = c[C_BRAKING_REFERENCE_SHARE] * ax / (GRAVITY_MPS2 * p[P_CX_PER_LOAD])
+            reference /= 1.0 + max(kappa, _KAPPA_MIN)
         reference_var = c[C_WHEEL_SPEED_VAR]
     dt_s = t_s - state[V_LAST_T]
     state[V_LAST_T] = t_s
