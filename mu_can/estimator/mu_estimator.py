@@ -68,7 +68,6 @@ class MuEstimator:
                 "MultipleModelEstimator"
             )
         self.rate_hz = rate_hz
-        self._normalised = settings.model == "normalised"
         self._p = pack_parameters(vehicle, tyre)
         self._c = pack_settings(settings, rate_hz, vehicle.driven_axle)
         n = settings.n_states

@@ -38,7 +38,8 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
         if flags & Status.LOW_SPEED and not e.status & Status.LOW_SPEED and e._vy_index >= 0:
             e._reset_lateral_velocity()
     else:
-        measure_points(f.points, e._p, e._u, e._normalised, e._vy_index, e._y)
+        normalised = e.settings.model == "normalised"
+        measure_points(f.points, e._p, e._u, normalised, e._vy_index, e._y)
         if e._bias_index >= 0:
             add_accel_bias(f.points, e._bias_index, e._y)
         try:
