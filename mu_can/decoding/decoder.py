@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from mu_can.decoding import e2e as e2e_
 from mu_can.decoding import units
 from mu_can.decoding.bindings import SignalBinding
+from mu_can.decoding.compiled_fields import field_table, store_fields
 from mu_can.decoding.errors import BindingError, E2EConfigError, UnitError
 from mu_can.decoding.extraction import bit_field, extract, frame_fields
 from mu_can.estimator.signals import N_SIGNALS, REQUIRED_SIGNALS, Signal
@@ -97,7 +98,7 @@ class _Frame:
     """Everything the per-frame path needs for one configured message, precomputed."""
 
     __slots__ = ("decode", "fields", "values", "length", "items", "ranges", "slots", "crc",
-                 "scratch", "counter")
+                 "scratch", "counter", "table", "payload")
 
     def __init__(
         self,
@@ -120,6 +121,10 @@ class _Frame:
         protected = protection.profile is not e2e_.E2EProfile.NONE
         self.crc = e2e_.crc_check(protection) if protected and settings.check_crc else None
         self.scratch = bytearray(message.length)
+        # The compiled path's view of the scratch bytes, and its table (None: Python path).
+        self.payload = np.frombuffer(self.scratch, dtype=np.uint8)
+        self.table = (None if self.fields is None
+                      else field_table(self.fields.fields, self.ranges, self.slots, self.length))
         self.counter = (
             e2e_.CounterMonitor(protection.counter_modulus, settings.max_delta_counter, resync_ns)
             if protected and settings.check_counter
@@ -261,6 +266,14 @@ class SignalDecoder:
         self._required = np.zeros(N_SIGNALS, dtype=bool)
         self._required[list(REQUIRED_SIGNALS)] = True
         self._counts = [0] * len(COUNT_NAMES)
+        # Load the compiled path now, with no fields to store: numba loads a kernel at its
+        # first call, which must not be a frame inside some loop period.
+        for frame in (*self._standard.values(), *self._extended.values()):
+            if frame.table is not None:
+                layout, scaling, slots = frame.table
+                store_fields(frame.payload, layout[:0], scaling[:0], slots[:0], self._values,
+                             self._t_ns, 0)
+                break
 
     def decode(self, t_ns: int, arbitration_id: int, is_extended_id: bool, data: bytes) -> bool:
         """Check and decode one received frame; return whether its values were taken.
@@ -298,6 +311,13 @@ class SignalDecoder:
         if frame.counter is not None and not frame.counter.accept(payload[1] & 0x0F, t_ns):
             counts[_COUNTER] += 1
             return False
+        table = frame.table
+        if table is not None:
+            if store_fields(frame.payload, *table, self._values, self._t_ns, t_ns):
+                counts[_OUT_OF_RANGE] += 1
+                return False
+            counts[_USED] += 1
+            return True
         decoded = frame.values
         if frame.fields is not None:
             extract(frame.fields, payload, decoded)
