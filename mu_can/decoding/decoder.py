@@ -1,7 +1,9 @@
 """Decode configured CAN frames into the estimator's SI input vector, with freshness.
 
 The decoder is resolved once against the database; the per-frame path then does one dict
-lookup, the DLC / E2E checks, one cantools decode and a few array stores. Frames on IDs that
+lookup, the DLC / E2E checks and one compiled call that extracts, checks and stores the bound
+signals (:mod:`~mu_can.decoding.compiled_fields`); CAN FD payloads, 64-bit fields and IEEE
+float signals go through :mod:`~mu_can.decoding.extraction` or cantools instead. Frames on IDs that
 are not configured are only counted as ``ignored``. A configured frame is either used or
 rejected for exactly one reason, checked in this order:
 

@@ -1,4 +1,4 @@
-"""Signal values straight from a payload's bits, for the decoder's per-frame path.
+"""Signal values straight from a payload's bits, for the decoder's per-frame Python path.
 
 cantools' general decode builds a dict of every signal of a message through several layers
 (about 3 us a frame); the decoder needs only its bound signals. For integer signals the value
