@@ -118,9 +118,8 @@ class MultipleModelEstimator:
             self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
             self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
         self._mix()
-        status = exact_status if self.normalised_probability < 0.5 else normalised_status
-        # a restart of either form is worth knowing
-        self.status = status | (exact_status | normalised_status) & _FILTER_RESET
+        # the likelier form's bits; a restart of either form is worth knowing
+        self.status = self._likely().status | (exact_status | normalised_status) & _FILTER_RESET
         return self.status
 
     def _likely(self) -> MuEstimator:
