@@ -242,10 +242,11 @@ def measure_points(
     The yaw row uses each wheel's own lever arms (x_i, y_i): the rear-wheel terms of the
     paper's J(3,3), J(3,4) lack the 1/2 and the sign (ERRATA, eq. 12).
 
-    A wheel's force depends on the point only through its own mu and vy, so a point that
-    shares both with the first point takes that wheel's force from it: the EKF's difference
-    points then cost 20 wheel forces instead of 44. The wheels are summed in the same order
-    either way, so the result does not depend on the sharing.
+    A wheel's slip depends on the point only through vy, its force through vy and its own
+    mu: a point that shares vy with the first point takes that wheel's slip from it, and
+    its force too if it shares the mu. The EKF's difference points then cost 20 wheel forces
+    instead of 44, and 12 slips. The wheels are summed in the same order either way, so the
+    result does not depend on the sharing.
     """
     m = p[P_MASS]
     iz = p[P_YAW_INERTIA]
@@ -264,20 +265,25 @@ def measure_points(
     for w in range(4):
         x_w = p[P_WHEEL_X + w]
         y_w = p[P_WHEEL_Y + w]
-        first_vy = first_mu = first_fx = first_fy = 0.0
+        first_vy = first_mu = first_alpha = first_kappa = first_fx = first_fy = 0.0
         for k in range(n_points):
             vy = points[k, vy_index] if vy_index >= 0 else u[U_VY]
             mu = points[k, w]
-            if k > 0 and vy == first_vy and mu == first_mu:
+            shares_vy = k > 0 and vy == first_vy
+            if shares_vy and mu == first_mu:
                 fx, fy = first_fx, first_fy
             else:
-                alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
+                if shares_vy:
+                    alpha, kappa = first_alpha, first_kappa
+                else:
+                    alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
                 fx, fy = wheel_forces(p, mu, u[U_FZ + w], alpha, kappa, normalised)
                 if w < 2:
                     # eq. 1: front forces rotate by the steer angle into the body frame
                     fx, fy = fx * cos_d - fy * sin_d, fx * sin_d + fy * cos_d
                 if k == 0:
                     first_vy, first_mu, first_fx, first_fy = vy, mu, fx, fy
+                    first_alpha, first_kappa = alpha, kappa
             z_out[k, 0] += fx
             z_out[k, 1] += fy
             z_out[k, 2] += x_w * fy - y_w * fx
