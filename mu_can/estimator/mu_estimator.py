@@ -12,7 +12,7 @@ from mu_can.estimator.settings import EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.step import estimate_step
-from mu_can.estimator.vehicle_speed import V_SIZE, V_SPEED
+from mu_can.estimator.vehicle_speed import V_SPEED, initial_speed_state
 from mu_can.filters import CubatureKalmanFilter, ExtendedKalmanFilter, UnscentedKalmanFilter
 from mu_can.vehicle.kernels import U_SIZE, U_VY
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_parameters
@@ -78,7 +78,7 @@ class MuEstimator:
         self._ring = np.full((n_window, N_SIGNALS), np.nan)
         self._ring_t = np.zeros(n_window)
         self._window = np.zeros(W_SIZE)
-        self._speed = np.zeros(V_SIZE)
+        self._speed = initial_speed_state()
         self._u = np.zeros(U_SIZE)
         self._z = np.zeros(3)
         self._dx = np.zeros(n)

@@ -39,9 +39,8 @@ from mu_can.vehicle.parameters import GRAVITY_MPS2, P_CX_PER_LOAD, P_WHEEL_X, P_
 # Slots of the observer's state array.
 V_SPEED = 0  # v_x estimate [m/s]
 V_VARIANCE = 1  # its variance [m^2/s^2]
-V_STARTED = 2  # 0 until the first reference has been taken
-V_LAST_T = 3  # time of the last update [s]
-V_SIZE = 4
+V_LAST_T = 2  # time of the last update [s]; -inf before the first
+V_SIZE = 3
 
 # Braking harder than this [m/s^2] means every wheel may be slipping backwards (and
 # accelerating harder than its opposite, every wheel of an all-wheel drive forwards).
@@ -50,6 +49,14 @@ _BRAKING_MPS2 = -0.5
 _NOISE_MARGIN = 2.0
 # The braking reference's slip correction is a linear-range estimate: never beyond this.
 _KAPPA_MIN = -0.2
+
+
+def initial_speed_state() -> NDArray[np.float64]:
+    """The observer's state before its first update: no time yet, so that the first
+    reference starts it."""
+    state = np.zeros(V_SIZE)
+    state[V_LAST_T] = -math.inf
+    return state
 
 
 @numba.njit(cache=True, nogil=True)
@@ -123,12 +130,11 @@ def update_vehicle_speed(
             kappa = c[C_BRAKING_REFERENCE_SHARE] * ax / (GRAVITY_MPS2 * p[P_CX_PER_LOAD])
             reference /= 1.0 + max(kappa, _KAPPA_MIN)
         reference_var = c[C_WHEEL_SPEED_VAR]
-    dt_s = t_s - state[V_LAST_T]
+    dt_s = t_s - state[V_LAST_T]  # inf at the first update
     state[V_LAST_T] = t_s
-    if state[V_STARTED] == 0.0 or not 0.0 < dt_s <= c[C_MAX_GAP_S]:
+    if not 0.0 < dt_s <= c[C_MAX_GAP_S]:
         state[V_SPEED] = reference
         state[V_VARIANCE] = reference_var
-        state[V_STARTED] = 1.0
         return False
     # time update: v_x' = a_x + r v_y (a_x is the accelerometer's specific force)
     state[V_SPEED] += dt_s * (ax + yaw_rate * vy_mps)
