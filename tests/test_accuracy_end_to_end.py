@@ -52,6 +52,19 @@ def test_paper_wet_ends_near_the_truth_with_honest_uncertainty(tmp_path, scaling
     assert min(coverages) > COVERAGE_MIN, coverages
 
 
+def test_split_mu_braking_tells_the_sides_apart_despite_an_accelerometer_offset(tmp_path
+                                                                              ) -> None:
+    # seed 3 draws the bench's largest a_x offset of the first six, +0.10 m/s^2: integrated
+    # over the 5 s stop it would hold v_x 0.3 m/s high, and the slip so added read the grippy
+    # side as slippery as the other
+    cell = Cell("split_mu", "peak", "ekf", "auto")
+    [result], _ = run_grid([cell], tmp_path, seed=3)
+    assert result.score is not None, result.error
+    goals = {goal.name: goal for goal in result.goals}
+    assert goals["split"].met, goals["split"].detail
+    assert goals["cov>=90%"].met, goals["cov>=90%"].detail
+
+
 def test_the_seed_summary_keeps_never_settled_runs_in_its_median() -> None:
     never = math.inf
     assert median_over_seeds([3.0, 1.0, 2.0]) == 2.0

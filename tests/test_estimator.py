@@ -144,14 +144,16 @@ def test_time_gap_restarts_the_input_window():
 
 def vx_error_while_braking(share: float) -> float:
     """Mean |v_x - truth| [m/s] over a brake pulse with every wheel at -1.5 % slip, the
-    accelerometer reading 0.3 m/s^2 too much deceleration: the integration drifts low, and
-    the fastest wheel, slipping too, holds v_x up."""
+    accelerometer reading 0.3 m/s^2 too much deceleration while braking (a tilt, as when
+    the body pitches): the integration drifts low, and the fastest wheel, slipping too,
+    holds v_x up."""
     estimator = MuEstimator(VEHICLE, TYRE, EstimatorSettings(braking_reference_share=share))
     errors, truths = [], []
     for t_ns, signals, truth in drive(np.full(4, 0.9), 4.0, lambda t: 0.0,
                                       slip=lambda t: -0.015 if t >= 2.0 else 0.0):
         signals = signals.copy()
-        signals[Signal.ACCEL_X] -= 0.3
+        if t_ns >= 2_000_000_000:
+            signals[Signal.ACCEL_X] -= 0.3
         estimator.step(t_ns, signals)
         truths.append(truth[0])
         # the inputs are taken at the centre of the 80 ms window: 4 steps back
@@ -168,6 +170,36 @@ def test_the_braking_reference_is_corrected_for_its_own_slip():
     assert corrected < 0.75 * free
     with pytest.raises(ValueError, match="braking_reference_share"):
         EstimatorSettings(braking_reference_share=1.5)
+
+
+def vx_error_after_a_long_stop(offset_time_s: float, driven_axle: str = "front"
+                               ) -> tuple[float, float]:
+    """|v_x - truth| [m/s] at the end of 3 s of braking at -2 % slip on every wheel, after 3 s
+    of rolling freely, the accelerometer reading 0.2 m/s^2 high throughout; and the learnt
+    offset."""
+    vehicle = VehicleParameters(driven_axle=driven_axle)
+    estimator = MuEstimator(vehicle, TYRE,
+                            EstimatorSettings(accel_x_offset_time_s=offset_time_s))
+    truths = []
+    for t_ns, signals, truth in drive(np.full(4, 0.9), 6.0, lambda t: 0.0, vehicle=vehicle,
+                                      slip=lambda t: -0.02 if t >= 3.0 else 0.0):
+        signals = signals.copy()
+        signals[Signal.ACCEL_X] += 0.2
+        estimator.step(t_ns, signals)
+        truths.append(truth[0])
+    # the inputs are taken at the centre of the 80 ms window: 4 steps back
+    return abs(estimator.vx_mps - truths[-5]), estimator.accel_x_offset_mps2
+
+
+def test_an_accelerometer_offset_learnt_rolling_freely_keeps_a_long_stop_from_drifting():
+    error, offset = vx_error_after_a_long_stop(10.0)
+    assert offset == pytest.approx(0.2, abs=0.01)
+    blind_error, blind_offset = vx_error_after_a_long_stop(0.0)
+    assert blind_offset == 0.0
+    assert blind_error > 0.5  # 0.2 m/s^2 over 3 s
+    assert error < 0.1 * blind_error
+    # an all-wheel drive has no free wheel to learn it from (no speed signal here)
+    assert vx_error_after_a_long_stop(10.0, "all")[1] == 0.0
 
 
 @pytest.mark.parametrize("outage", ["time gap", "stale inputs"])

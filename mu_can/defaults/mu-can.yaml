@@ -90,6 +90,8 @@ filter:                            # the estimator's tuning; every other key as 
 #   yaw_rate_noise_radps: 0.003
 #   yaw_rate_offset_time_s: 10.0       # straight running the yaw-rate offset averages over;
 #                                      # 0: not learnt
+#   accel_x_offset_time_s: 10.0        # straight unbraked running the a_x offset of the v_x
+#                                      # integration averages over; 0: not learnt
 #   yaw_acceleration_model_error_radps2: 0.6
 #   yaw_acceleration_window_s: 0.08    # centred derivative of yaw rate; inputs lag by half
 #   min_speed_mps: 3.0

@@ -16,8 +16,10 @@ from numpy.typing import NDArray
 
 from mu_can.estimator.settings import (
     C_ACCEL_VAR,
+    C_AX_OFFSET_SAMPLES,
     C_BIAS_INDEX,
     C_BIAS_RATE,
+    C_DRIVEN_AXLE,
     C_MAX_GAP_S,
     C_MIN_SPEED,
     C_MU_COMMON_RATE,
@@ -34,7 +36,12 @@ from mu_can.estimator.settings import (
 )
 from mu_can.estimator.signals import Signal
 from mu_can.estimator.status import Status
-from mu_can.estimator.vehicle_speed import V_SPEED, V_VARIANCE, update_vehicle_speed
+from mu_can.estimator.vehicle_speed import (
+    BRAKING_MPS2,
+    V_SPEED,
+    V_VARIANCE,
+    update_vehicle_speed,
+)
 from mu_can.estimator.yaw_acceleration import windowed_slope
 from mu_can.vehicle.kernels import (
     U_FZ,
@@ -55,7 +62,9 @@ W_SIDESLIP_ACCEL = 3  # running mean of |a_y - v_x r| [m/s^2], the plausibility 
 W_IMPLAUSIBLE = 4  # 1 from the mean's exceeding the limit until it falls below half of it
 W_YAW_OFFSET = 5  # the yaw-rate sensor's offset, averaged over straight running [rad/s]
 W_YAW_OFFSET_SAMPLES = 6  # samples in that average, up to C_YAW_OFFSET_SAMPLES
-W_SIZE = 7
+W_AX_OFFSET = 7  # the a_x offset of the v_x integration, averaged over free rolling [m/s^2]
+W_AX_OFFSET_SAMPLES = 8  # samples in that average, up to C_AX_OFFSET_SAMPLES
+W_SIZE = 9
 
 # Straight running, where the yaw rate is 0: road-wheel angle [rad], a_y [m/s^2] and yaw
 # rate [rad/s] all within these (the last bounds a sensor offset far beyond any real one).
@@ -163,16 +172,23 @@ def condition_step(
 
     flags = 0
     yaw_rate = centre[_YAW] - window[W_YAW_OFFSET]
-    if update_vehicle_speed(c, p, speed, t_s, centre, yaw_rate, vy, centre[_SPEED]):
+    ax = centre[_AX]
+    ay = centre[_AY]
+    straight = _straight(centre[_DELTA], ay, centre[_YAW])
+    if update_vehicle_speed(c, p, speed, t_s, centre, ax - window[W_AX_OFFSET], yaw_rate, vy,
+                            centre[_SPEED]):
         flags |= _BRIDGED
     vx = speed[V_SPEED]
     if vx < c[C_MIN_SPEED]:
         return flags | _LOW_SPEED
 
     yaw_acceleration, sxx = windowed_slope(ring_t, ring, _YAW)
-    ax = centre[_AX]
-    ay = centre[_AY]
-    _learn_yaw_rate_offset(c, window, centre[_DELTA], ay, centre[_YAW])
+    if straight:
+        # driving straight the yaw rate is 0: the sensor reads its offset
+        _running_mean(window, W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, c[C_YAW_OFFSET_SAMPLES],
+                      centre[_YAW])
+        if not flags & _BRIDGED:
+            _learn_accel_x_offset(c, window, ring, ring_t, centre)
     # plausibility: a_y - v_x r is the sideslip acceleration v_y', small on any road car; a
     # stuck or failing yaw-rate or lateral sensor makes it large and lasting
     window[W_SIDESLIP_ACCEL] += (abs(ay - vx * yaw_rate) - window[W_SIDESLIP_ACCEL]) * c[
@@ -213,23 +229,56 @@ def condition_step(
 
 
 @numba.njit(cache=True, nogil=True)
-def _learn_yaw_rate_offset(
-    c: NDArray[np.float64], window: NDArray[np.float64], delta_rad: float, ay_mps2: float,
-    yaw_rate_radps: float,
-) -> None:
-    """Average the raw yaw rate into its offset while the car runs straight.
+def _straight(delta_rad: float, ay_mps2: float, yaw_rate_radps: float) -> bool:
+    """Straight running, where the yaw rate is 0 (the raw reading's bound leaves room for any
+    real sensor offset)."""
+    return (abs(delta_rad) <= _STRAIGHT_STEER_RAD and abs(ay_mps2) <= _STRAIGHT_AY_MPS2
+            and abs(yaw_rate_radps) <= _STRAIGHT_YAW_RATE_RADPS)
 
-    A running mean over the first ``C_YAW_OFFSET_SAMPLES`` straight samples, an exponential
-    one of that length after them; the offset applies from the next step.
-    """
-    limit = c[C_YAW_OFFSET_SAMPLES]
-    if (limit == 0.0 or abs(delta_rad) > _STRAIGHT_STEER_RAD
-            or abs(ay_mps2) > _STRAIGHT_AY_MPS2
-            or abs(yaw_rate_radps) > _STRAIGHT_YAW_RATE_RADPS):
+
+@numba.njit(cache=True, nogil=True)
+def _running_mean(
+    window: NDArray[np.float64], value_slot: int, count_slot: int, limit: float, sample: float
+) -> None:
+    """Average ``sample`` into ``window[value_slot]``: a running mean over the first ``limit``
+    samples, an exponential one of that length after them; ``limit`` 0 learns nothing."""
+    if limit == 0.0:
         return
-    count = min(window[W_YAW_OFFSET_SAMPLES] + 1.0, limit)
-    window[W_YAW_OFFSET_SAMPLES] = count
-    window[W_YAW_OFFSET] += (yaw_rate_radps - window[W_YAW_OFFSET]) / count
+    count = min(window[count_slot] + 1.0, limit)
+    window[count_slot] = count
+    window[value_slot] += (sample - window[value_slot]) / count
+
+
+@numba.njit(cache=True, nogil=True)
+def _learn_accel_x_offset(
+    c: NDArray[np.float64],
+    window: NDArray[np.float64],
+    ring: NDArray[np.float64],
+    ring_t: NDArray[np.float64],
+    centre: NDArray[np.float64],
+) -> None:
+    """Average the accelerometer's excess over the reference's slope into the a_x offset.
+
+    Called on straight steps whose reference the v_x observer took. Unbraked over the whole
+    window, the reference wheels (or the speed-over-ground signal) roll freely, so the slope
+    of their speed is v_x' = a_x - offset (r v_y is 0 driving straight). An all-wheel-drive
+    car without a speed signal has no free wheel: its offset is not learnt.
+    """
+    for k in range(ring.shape[0]):
+        if not ring[k, _AX] > BRAKING_MPS2:
+            return
+    if math.isfinite(centre[_SPEED]):
+        slope = windowed_slope(ring_t, ring, _SPEED)[0]
+    else:
+        driven = int(c[C_DRIVEN_AXLE])
+        if driven == 2:
+            return
+        first = 2 if driven == 0 else 0  # the non-driven axle
+        slope = 0.5 * (windowed_slope(ring_t, ring, first)[0]
+                       + windowed_slope(ring_t, ring, first + 1)[0])
+    if math.isfinite(slope):
+        _running_mean(window, W_AX_OFFSET, W_AX_OFFSET_SAMPLES, c[C_AX_OFFSET_SAMPLES],
+                      centre[_AX] - slope)
 
 
 @numba.njit(cache=True, nogil=True)

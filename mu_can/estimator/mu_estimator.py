@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.estimator.conditioning import W_SIZE, W_YAW_OFFSET
+from mu_can.estimator.conditioning import W_AX_OFFSET, W_SIZE, W_YAW_OFFSET
 from mu_can.estimator.settings import EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
@@ -40,6 +40,7 @@ class MuEstimator:
     - ``status``: the :class:`~mu_can.estimator.status.Status` bits of the step,
     - ``vx_mps``, ``vy_mps``: the speeds the model used,
     - ``yaw_rate_offset_radps``: the yaw-rate sensor's offset, learnt while driving straight,
+    - ``accel_x_offset_mps2``: the a_x offset of the v_x integration, learnt likewise,
     - ``innovation_log_likelihood``: ln N(nu; 0, S) of the step's update, up to its constant.
 
     Parameters
@@ -163,6 +164,13 @@ class MuEstimator:
         """Offset of the yaw-rate sensor learnt on straight running, taken off its reading
         [rad/s]."""
         return float(self._window[W_YAW_OFFSET])
+
+    @property
+    def accel_x_offset_mps2(self) -> float:
+        """Offset of a_x against the free-rolling wheels' v_x' (the sensor's plus the road
+        grade's), learnt on straight unbraked running and taken off the v_x integration
+        [m/s^2]."""
+        return float(self._window[W_AX_OFFSET])
 
     def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
         """Advance the estimate to time ``t_ns`` with the inputs of this step.

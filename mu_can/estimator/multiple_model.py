@@ -106,6 +106,11 @@ class MultipleModelEstimator:
         """Offset of the yaw-rate sensor learnt on straight running [rad/s]."""
         return self.exact.yaw_rate_offset_radps
 
+    @property
+    def accel_x_offset_mps2(self) -> float:
+        """Offset of a_x taken off the v_x integration [m/s^2]."""
+        return self.exact.accel_x_offset_mps2
+
     def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
         """Advance both forms to ``t_ns`` with the inputs of this step; see
         :meth:`MuEstimator.step <mu_can.estimator.mu_estimator.MuEstimator.step>`."""

@@ -39,7 +39,8 @@ C_YAW_OFFSET_SAMPLES = 22  # straight-running samples the yaw-rate offset averag
 C_DIVERGENCE_GAIN = 23  # gain of the running mean of the NIS, the divergence test
 C_DIVERGENCE_NIS_LIMIT = 24
 C_BRAKING_REFERENCE_SHARE = 25
-C_SIZE = 26
+C_AX_OFFSET_SAMPLES = 26  # free-rolling samples the a_x offset averages over
+C_SIZE = 27
 
 _DRIVEN_AXLE_CODE = {"front": 0.0, "rear": 1.0, "all": 2.0}
 
@@ -85,6 +86,12 @@ class EstimatorSettings:
     """Straight running over which the yaw-rate offset is averaged [s]; 0: not learnt.
     Driving straight, the yaw rate is 0 and the sensor reads its offset; left in, the
     offset integrates into v_y (v_y' = a_y - r v_x) and from there into every slip angle."""
+    accel_x_offset_time_s: float = 10.0
+    """Straight, unbraked running over which the a_x offset of the v_x integration is
+    averaged [s]; 0: not learnt. There the reference wheels roll freely, so their speed's
+    slope is v_x' and the accelerometer's excess over it is its offset plus the road's grade
+    (g sin theta). Left in, the offset integrates into v_x wherever v_x is bridged on a_x:
+    0.03 m/s^2 over a 5 s stop is 0.15 m/s, a slip of 3 % at 5 m/s."""
     yaw_acceleration_model_error_radps2: float = 0.6
     yaw_acceleration_window_s: float = 0.08
     """Length of the centred least-squares derivative of yaw rate; inputs lag by half of it."""
@@ -201,6 +208,7 @@ def pack_settings(
     c[C_PLAUSIBILITY_LIMIT] = settings.plausibility_limit_mps2
     c[C_PLAUSIBILITY_GAIN] = min(1.0, 1.0 / (settings.plausibility_window_s * rate_hz))
     c[C_YAW_OFFSET_SAMPLES] = round(settings.yaw_rate_offset_time_s * rate_hz)
+    c[C_AX_OFFSET_SAMPLES] = round(settings.accel_x_offset_time_s * rate_hz)
     c[C_DIVERGENCE_GAIN] = min(1.0, 1.0 / (settings.divergence_window_s * rate_hz))
     c[C_DIVERGENCE_NIS_LIMIT] = settings.divergence_nis_limit
     c[C_BRAKING_REFERENCE_SHARE] = settings.braking_reference_share

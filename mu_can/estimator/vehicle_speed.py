@@ -1,6 +1,7 @@
 """Vehicle speed over ground v_x from the wheel speeds, bridged by a_x through slip.
 
-A scalar Kalman filter: the time update integrates the accelerometer (v_x' = a_x + r v_y),
+A scalar Kalman filter: the time update integrates the accelerometer (v_x' = a_x + r v_y,
+a_x with its offset taken off, which the conditioning learns where the wheels roll freely),
 the measurement is the reference speed of the wheels least likely to slip — the non-driven
 axle when driving, the fastest wheel when braking (every wheel is braked), the slowest when
 an all-wheel-drive car drives — or a configured speed-over-ground signal. A reference that
@@ -44,7 +45,7 @@ V_SIZE = 3
 
 # Braking harder than this [m/s^2] means every wheel may be slipping backwards (and
 # accelerating harder than its opposite, every wheel of an all-wheel drive forwards).
-_BRAKING_MPS2 = -0.5
+BRAKING_MPS2 = -0.5
 # While every wheel may slip, a reference must beat the prediction by this many sigma.
 _NOISE_MARGIN = 2.0
 # The braking reference's slip correction is a linear-range estimate: never beyond this.
@@ -85,27 +86,28 @@ def update_vehicle_speed(
     state: NDArray[np.float64],
     t_s: float,
     signals: NDArray[np.float64],
+    ax_mps2: float,
     yaw_rate: float,
     vy_mps: float,
     speed_signal_mps: float,
 ) -> bool:
     """Advance the v_x observer to ``t_s`` [s]; returns True when the wheels were not used.
 
-    ``signals`` holds the wheel speeds [m/s] in slots 0-3, road-wheel angle in slot 4 and
-    a_x in slot 6 (:class:`mu_can.estimator.signals.Signal`); ``yaw_rate`` [rad/s] is
-    slot 5 with the sensor's offset taken off.
+    ``signals`` holds the wheel speeds [m/s] in slots 0-3 and the road-wheel angle in slot 4
+    (:class:`mu_can.estimator.signals.Signal`); ``ax_mps2`` and ``yaw_rate`` [rad/s] are
+    slots 6 and 5 with the sensors' offsets taken off.
     """
     delta = signals[4]
-    ax = signals[6]
+    ax = ax_mps2
     if math.isfinite(speed_signal_mps):
         reference = speed_signal_mps
         reference_var = c[C_SPEED_SIGNAL_VAR]
         slip_direction = 0.0
     else:
         driven = int(c[C_DRIVEN_AXLE])
-        braking = ax < _BRAKING_MPS2
+        braking = ax < BRAKING_MPS2
         # the way a slipping reference wheel errs: slower when braked, faster when driven
-        driving = driven == 2 and ax > -_BRAKING_MPS2
+        driving = driven == 2 and ax > -BRAKING_MPS2
         slip_direction = -1.0 if braking else (1.0 if driving else 0.0)
         if braking:
             reference = -math.inf
