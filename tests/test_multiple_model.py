@@ -17,8 +17,8 @@ from mu_can.estimator import (
     make_estimator,
 )
 from mu_can.estimator.multiple_model import mix_estimates
-from mu_can.filters._kernels import SLICE_PYY_FACTOR
-from mu_can.filters.compiled import innovation_log_likelihood
+from mu_can.estimator.step import known_speed_log_likelihood
+from mu_can.filters._kernels import ROW_INNOVATION, SLICE_PYY
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 from tests.own_model_drive import drive, sine_steer
 
@@ -91,8 +91,10 @@ def test_mixture_moments_match_quadrature(weight, mus, stds):
 
 
 @given(st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6), st.floats(0.05, 4.0),
-       st.floats(0.05, 4.0), st.floats(-0.9, 0.9))
-def test_log_likelihood_differences_match_scipy(innovations, scale_a, scale_b, correlation):
+       st.floats(0.05, 4.0), st.floats(-0.9, 0.9),
+       st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3), st.floats(0.0, 0.5))
+def test_log_likelihood_differences_match_scipy_with_v_x_taken_as_known(
+        innovations, scale_a, scale_b, correlation, speed_jacobian, speed_std):
     def covariance(scale: float) -> np.ndarray:
         c = np.full((3, 3), correlation * 0.5)
         np.fill_diagonal(c, 1.0)
@@ -100,11 +102,16 @@ def test_log_likelihood_differences_match_scipy(innovations, scale_a, scale_b, c
 
     nu_a, nu_b = np.array(innovations[:3]), np.array(innovations[3:])
     s_a, s_b = covariance(scale_a), covariance(scale_b)
+    j = np.array(speed_jacobian)
+    v_x_term = speed_std**2 * np.outer(j, j)
 
     def ours(nu: np.ndarray, s: np.ndarray) -> float:
+        # the update's S carries the v_x term; the likelihood takes it off again
+        vectors = np.zeros((3, 3))
+        vectors[ROW_INNOVATION] = nu
         matrices = np.zeros((2, 3, 3))
-        matrices[SLICE_PYY_FACTOR] = np.linalg.cholesky(s)
-        return innovation_log_likelihood(float(nu @ np.linalg.solve(s, nu)), matrices)
+        matrices[SLICE_PYY] = s + v_x_term
+        return known_speed_log_likelihood(vectors, matrices, j, speed_std**2)
 
     expected = (multivariate_normal(np.zeros(3), s_b).logpdf(nu_b)
                 - multivariate_normal(np.zeros(3), s_a).logpdf(nu_a))

@@ -108,7 +108,7 @@ filter:                            # the estimator's tuning; every other key as 
 #   divergence_window_s: 1.0           # restarts from its prior (status FILTER_RESET)
 #   plausibility_limit_mps2: 3.0       # mean |a_y - v_x r| beyond which yaw rate and a_y
 #   plausibility_window_s: 0.5         # cannot both be right (status INPUTS_IMPLAUSIBLE)
-#   form_prior_log_odds: 5.0           # auto: evidence the normalised form needs to lead
+#   form_prior_log_odds: 3.0           # auto: evidence the normalised form needs to lead
 #   form_evidence_limit: 20.0          # auto: the most evidence either form can bank
 #   ukf_alpha: 1.0
 #   ukf_beta: 2.0

@@ -297,7 +297,8 @@ def _add_speed_uncertainty(
 
     Slip, and so every tyre force, hangs on v_x; while v_x is bridged on a_x (braking) its
     variance grows, and the measurement rows it feeds lose their weight accordingly. J is a
-    central difference of the same model; ``point`` (2, n) and ``z_work`` (2, 3) are scratch.
+    central difference of the same model; ``point`` (2, n) is scratch, ``z_work`` (2, 3)
+    too, and holds J in its first row on return.
     """
     step = 0.01 * max(1.0, u[U_VX])
     for k in range(2):
@@ -310,10 +311,10 @@ def _add_speed_uncertainty(
     measure_points(point[1:], p, u, normalised, vy_index, z_work[1:])
     u[U_VX] = vx
     for i in range(3):
-        gi = (z_work[0, i] - z_work[1, i]) / (2.0 * step)
+        z_work[0, i] = (z_work[0, i] - z_work[1, i]) / (2.0 * step)
+    for i in range(3):
         for j in range(3):
-            gj = (z_work[0, j] - z_work[1, j]) / (2.0 * step)
-            r_cov[i, j] += speed_var * gi * gj
+            r_cov[i, j] += speed_var * z_work[0, i] * z_work[0, j]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -41,7 +41,8 @@ class MuEstimator:
     - ``vx_mps``, ``vy_mps``: the speeds the model used,
     - ``yaw_rate_offset_radps``: the yaw-rate sensor's offset, learnt while driving straight,
     - ``accel_x_offset_mps2``: the a_x offset of the v_x integration, learnt likewise,
-    - ``innovation_log_likelihood``: ln N(nu; 0, S) of the step's update, up to its constant.
+    - ``innovation_log_likelihood``: ln N(nu; 0, S) of the step's update with v_x taken as
+      known (:func:`~mu_can.estimator.step.known_speed_log_likelihood`), up to its constant.
 
     Parameters
     ----------
@@ -120,8 +121,8 @@ class MuEstimator:
             *self.filter.kernel_state,
         )
         self.innovation_log_likelihood = math.nan
-        """ln N(nu; 0, S) of the last step's measurement update, up to its constant; NaN
-        after a step without one."""
+        """ln N(nu; 0, S) of the last step's measurement update with v_x taken as known, up
+        to its constant; NaN after a step without one."""
 
     def _make_filter(
         self,

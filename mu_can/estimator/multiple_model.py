@@ -9,7 +9,10 @@ A multiple-model estimator (Magill's adaptive estimator, with two models) runs o
 the log-likelihood ratio of their innovations, ln N(nu_n; 0, S_n) - ln N(nu_e; 0, S_e), on
 the steps where the exact form counts some tyre as excited. Elsewhere it banks nothing: at
 low slip the normalised form's mu rests on the stiffness alone, and the noise in the slip
-biases that fit (errors in variables), so its likelihood there is no evidence.
+biases that fit (errors in variables), so its likelihood there is no evidence. Both
+likelihoods take v_x as known
+(:func:`~mu_can.estimator.step.known_speed_log_likelihood`): its variance, grown while
+v_x is bridged, would otherwise favour the form whose tyres need the slip least.
 """
 
 from __future__ import annotations

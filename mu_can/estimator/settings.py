@@ -123,7 +123,7 @@ class EstimatorSettings:
     acceleration cannot both be right: that is the sideslip acceleration v_y', which no
     road car sustains at this level (INPUTS_IMPLAUSIBLE, until the mean is back below half)."""
     plausibility_window_s: float = 0.5
-    form_prior_log_odds: float = 5.0
+    form_prior_log_odds: float = 3.0
     """With model auto: the log-likelihood by which the near-limit measurements must favour
     the normalised form before it is as probable as the exact one (the physical case)."""
     form_evidence_limit: float = 20.0

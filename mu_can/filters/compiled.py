@@ -12,13 +12,11 @@ after the copy, for a caller that restarts the filter inside its compiled step.
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.filters._kernels import KIND_DIFFERENCE_POINTS, SLICE_PYY_FACTOR
+from mu_can.filters._kernels import KIND_DIFFERENCE_POINTS
 from mu_can.filters._sigma_points import (
     redraw_sigma_points,
     sigma_point_predict,
@@ -104,17 +102,3 @@ def redraw(
     if kind == KIND_DIFFERENCE_POINTS:
         return extended_redraw(x, p, factor, point_parameter, points)
     return redraw_sigma_points(x, p, factor, point_parameter, points)
-
-
-@_jit
-def innovation_log_likelihood(nis: float, matrices: NDArray[np.float64]) -> float:
-    """ln N(nu; 0, S) of the last update up to its constant: -(nu' S^-1 nu + ln det S) / 2.
-
-    ``nis`` is nu' S^-1 nu as the update returned it; ``matrices`` the filter's buffer, which
-    holds the lower Cholesky factor L of S the update solved with: ln det S = 2 sum ln L_ii.
-    """
-    factor = matrices[SLICE_PYY_FACTOR]
-    log_det = 0.0
-    for i in range(factor.shape[0]):
-        log_det += 2.0 * math.log(factor[i, i])
-    return -0.5 * (nis + log_det)

@@ -18,7 +18,21 @@ from mu_can.estimator.conditioning import add_accel_bias, condition_step
 from mu_can.estimator.excitation import assess_update
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
+from mu_can.estimator.vehicle_speed import V_VARIANCE
 from mu_can.vehicle.kernels import measure_points
+
+
+def known_speed_log_likelihood(innovation: NDArray[np.float64], covariance: NDArray[np.float64],
+                               speed_jacobian: NDArray[np.float64], speed_variance: float
+                               ) -> float:
+    """ln N(nu; 0, S - var(v_x) J J^T) up to its constant, by numpy; NaN if not PD."""
+    s = covariance - speed_variance * np.outer(speed_jacobian, speed_jacobian)
+    try:
+        factor = np.linalg.cholesky(s)
+    except np.linalg.LinAlgError:
+        return math.nan
+    whitened = np.linalg.solve(factor, innovation)
+    return float(-0.5 * (whitened @ whitened + 2.0 * np.log(np.diagonal(factor)).sum()))
 
 
 def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> int:
@@ -44,10 +58,8 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             add_accel_bias(f.points, e._bias_index, e._y)
         try:
             f.update(e._z, e._y)
-            log_det = 0.0
-            for i in range(3):
-                log_det += 2.0 * math.log(f.innovation_covariance_factor[i, i])
-            e.innovation_log_likelihood = -0.5 * (f.nis + log_det)
+            e.innovation_log_likelihood = known_speed_log_likelihood(
+                f.innovation, f.innovation_covariance, e._speed_z[0], e._speed[V_VARIANCE])
             e._nis_mean[0] += (f.nis - e._nis_mean[0]) * e._c[C_DIVERGENCE_GAIN]
             diverged = e._nis_mean[0] > e._c[C_DIVERGENCE_NIS_LIMIT]
         except (np.linalg.LinAlgError, ValueError):
