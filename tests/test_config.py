@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -111,6 +112,22 @@ def test_the_default_config_is_frozen() -> None:
         config.rate_hz = 50.0  # type: ignore[misc]
     with pytest.raises(TypeError):
         config.bus["channel"] = "can1"  # type: ignore[index]
+
+
+def test_the_packaged_config_documents_every_filter_key_with_its_default() -> None:
+    # the commented "filter:" block of the packaged file is the user's reference of the keys
+    text = default_config_path().read_text(encoding="utf-8")
+    block = text[text.index("# filter:"):]
+    documented = {}
+    for line in block.splitlines()[1:]:
+        if not line.startswith("#   "):
+            break  # the block's end
+        if line.startswith("#    "):
+            continue  # a comment's continuation
+        name, _, value = line[4:].partition(":")
+        documented[name] = yaml.safe_load(value.split("#", 1)[0])
+    defaults = {f.name: f.default for f in fields(EstimatorSettings)}
+    assert documented == defaults
 
 
 def test_make_decoder_and_encoder_of_the_default() -> None:
