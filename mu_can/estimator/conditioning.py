@@ -265,7 +265,8 @@ def _learn_accel_x_offset(
     car without a speed signal has no free wheel: its offset is not learnt.
     """
     for k in range(ring.shape[0]):
-        if not ring[k, _AX] > BRAKING_MPS2:
+        # braking as the observer judges it, on a_x with the offset learnt so far taken off
+        if not ring[k, _AX] - window[W_AX_OFFSET] > BRAKING_MPS2:
             return
     if math.isfinite(centre[_SPEED]):
         slope = windowed_slope(ring_t, ring, _SPEED)[0]
