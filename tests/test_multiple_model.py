@@ -116,3 +116,11 @@ def test_log_likelihood_differences_match_scipy_with_v_x_taken_as_known(
     expected = (multivariate_normal(np.zeros(3), s_b).logpdf(nu_b)
                 - multivariate_normal(np.zeros(3), s_a).logpdf(nu_a))
     assert ours(nu_b, s_b) - ours(nu_a, s_a) == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def test_a_likelihood_whose_covariance_is_not_positive_definite_is_nan():
+    vectors = np.zeros((3, 3))
+    matrices = np.zeros((2, 3, 3))
+    matrices[SLICE_PYY] = np.eye(3)
+    # the v_x term taken off is larger than the whole S: no evidence, not a number
+    assert math.isnan(known_speed_log_likelihood(vectors, matrices, np.array([2.0, 0, 0]), 1.0))

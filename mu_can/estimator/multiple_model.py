@@ -123,8 +123,9 @@ class MultipleModelEstimator:
         if updated and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
             gain = (self.normalised.innovation_log_likelihood
                     - self.exact.innovation_log_likelihood)
-            self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
-            self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
+            if math.isfinite(gain):  # NaN where a likelihood's covariance was not PD
+                self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
+                self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
         self._mix()
         # the likelier form's bits; a restart of either form is worth knowing
         self.status = self._likely().status | (exact_status | normalised_status) & _FILTER_RESET
