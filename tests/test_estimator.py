@@ -172,11 +172,11 @@ def test_the_braking_reference_is_corrected_for_its_own_slip():
         EstimatorSettings(braking_reference_share=1.5)
 
 
-def vx_error_after_a_long_stop(offset_time_s: float, driven_axle: str = "front"
-                               ) -> tuple[float, float]:
+def vx_error_after_a_long_stop(offset_time_s: float, driven_axle: str = "front",
+                               speed_signal: bool = False) -> tuple[float, float]:
     """|v_x - truth| [m/s] at the end of 3 s of braking at -2 % slip on every wheel, after 3 s
     of rolling freely, the accelerometer reading 0.2 m/s^2 high throughout; and the learnt
-    offset."""
+    offset. ``speed_signal``: the car also sends its speed over ground."""
     vehicle = VehicleParameters(driven_axle=driven_axle)
     estimator = MuEstimator(vehicle, TYRE,
                             EstimatorSettings(accel_x_offset_time_s=offset_time_s))
@@ -185,6 +185,8 @@ def vx_error_after_a_long_stop(offset_time_s: float, driven_axle: str = "front"
                                       slip=lambda t: -0.02 if t >= 3.0 else 0.0):
         signals = signals.copy()
         signals[Signal.ACCEL_X] += 0.2
+        if speed_signal:
+            signals[Signal.SPEED] = truth[0]
         estimator.step(t_ns, signals)
         truths.append(truth[0])
     # the inputs are taken at the centre of the 80 ms window: 4 steps back
@@ -198,8 +200,10 @@ def test_an_accelerometer_offset_learnt_rolling_freely_keeps_a_long_stop_from_dr
     assert blind_offset == 0.0
     assert blind_error > 0.5  # 0.2 m/s^2 over 3 s
     assert error < 0.1 * blind_error
-    # an all-wheel drive has no free wheel to learn it from (no speed signal here)
+    # an all-wheel drive has no free wheel to learn it from, unless it sends its speed
     assert vx_error_after_a_long_stop(10.0, "all")[1] == 0.0
+    assert vx_error_after_a_long_stop(10.0, "all", speed_signal=True)[1] == pytest.approx(
+        0.2, abs=0.01)
 
 
 @pytest.mark.parametrize("outage", ["time gap", "stale inputs"])
