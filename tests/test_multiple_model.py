@@ -18,7 +18,7 @@ from mu_can.estimator import (
 )
 from mu_can.estimator.multiple_model import mix_estimates
 from mu_can.estimator.step import known_speed_log_likelihood
-from mu_can.filters._kernels import ROW_INNOVATION, SLICE_PYY
+from mu_can.filters._kernels import ROW_WHITENED, SLICE_PYY_FACTOR
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 from tests.own_model_drive import drive, sine_steer
 
@@ -106,12 +106,14 @@ def test_log_likelihood_differences_match_scipy_with_v_x_taken_as_known(
     v_x_term = speed_std**2 * np.outer(j, j)
 
     def ours(nu: np.ndarray, s: np.ndarray) -> float:
-        # the update's S carries the v_x term; the likelihood takes it off again
+        # the update's S carries the v_x term, and its factor and whitened innovation are
+        # what the update leaves; the likelihood takes the term off again
         vectors = np.zeros((3, 3))
-        vectors[ROW_INNOVATION] = nu
         matrices = np.zeros((2, 3, 3))
-        matrices[SLICE_PYY] = s + v_x_term
-        return known_speed_log_likelihood(vectors, matrices, j, speed_std**2)
+        matrices[SLICE_PYY_FACTOR] = np.linalg.cholesky(s + v_x_term)
+        vectors[ROW_WHITENED] = np.linalg.solve(matrices[SLICE_PYY_FACTOR], nu)
+        nis = float(vectors[ROW_WHITENED] @ vectors[ROW_WHITENED])
+        return known_speed_log_likelihood(nis, vectors, matrices, j, speed_std**2, np.zeros(3))
 
     expected = (multivariate_normal(np.zeros(3), s_b).logpdf(nu_b)
                 - multivariate_normal(np.zeros(3), s_a).logpdf(nu_a))
@@ -121,6 +123,7 @@ def test_log_likelihood_differences_match_scipy_with_v_x_taken_as_known(
 def test_a_likelihood_whose_covariance_is_not_positive_definite_is_nan():
     vectors = np.zeros((3, 3))
     matrices = np.zeros((2, 3, 3))
-    matrices[SLICE_PYY] = np.eye(3)
+    matrices[SLICE_PYY_FACTOR] = np.eye(3)  # S = I
     # the v_x term taken off is larger than the whole S: no evidence, not a number
-    assert math.isnan(known_speed_log_likelihood(vectors, matrices, np.array([2.0, 0, 0]), 1.0))
+    assert math.isnan(known_speed_log_likelihood(0.0, vectors, matrices, np.array([2.0, 0, 0]),
+                                                 1.0, np.zeros(3)))

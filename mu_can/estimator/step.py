@@ -32,7 +32,8 @@ from mu_can.estimator.settings import (
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.vehicle_speed import V_VARIANCE
 from mu_can.filters import compiled
-from mu_can.filters._kernels import ROW_INNOVATION, SLICE_PYY
+from mu_can.filters._kernels import ROW_WHITENED, SLICE_PYY_FACTOR
+from mu_can.filters.linalg import solve_lower_inplace
 from mu_can.vehicle.kernels import measure_points
 
 _NO_UPDATE = int(NO_UPDATE)
@@ -42,10 +43,12 @@ _FILTER_RESET = int(Status.FILTER_RESET)
 
 @numba.njit(cache=True, nogil=True)
 def known_speed_log_likelihood(
+    nis: float,
     vectors: NDArray[np.float64],
     matrices: NDArray[np.float64],
     speed_jacobian: NDArray[np.float64],
     speed_variance: float,
+    work: NDArray[np.float64],
 ) -> float:
     """ln N(nu; 0, S - var(v_x) J J^T) of the last update, up to its constant; NaN if that
     covariance is not positive definite.
@@ -55,36 +58,28 @@ def known_speed_log_likelihood(
     variance grows far beyond its error, to keep the update off the slip, and that term
     alone would favour whichever form puts the tyres where force hangs least on slip. The
     forms are compared with v_x taken as known.
+
+    The update's own factor L of S and whitened innovation w = L^-1 nu serve: with
+    a = L^-1 J (written to ``work``, (3,)) and v = var(v_x), the matrix determinant lemma and
+    Sherman-Morrison give ln det(S - v J J^T) = ln det S + ln(1 - v a'a) and
+    nu' (S - v J J^T)^-1 nu = ``nis`` + v (a'w)^2 / (1 - v a'a).
     """
-    s = matrices[SLICE_PYY]
-    nu = vectors[ROW_INNOVATION]
-    j0, j1, j2 = speed_jacobian[0], speed_jacobian[1], speed_jacobian[2]
-    a00 = s[0, 0] - speed_variance * j0 * j0
-    a10 = s[1, 0] - speed_variance * j1 * j0
-    a11 = s[1, 1] - speed_variance * j1 * j1
-    a20 = s[2, 0] - speed_variance * j2 * j0
-    a21 = s[2, 1] - speed_variance * j2 * j1
-    a22 = s[2, 2] - speed_variance * j2 * j2
-    # Cholesky factor of the 3 x 3 covariance, and the whitened innovation L^-1 nu
-    if not a00 > 0.0:
+    factor = matrices[SLICE_PYY_FACTOR]
+    whitened = vectors[ROW_WHITENED]
+    m = work.shape[0]
+    work[:] = speed_jacobian
+    solve_lower_inplace(factor, work.reshape((m, 1)))
+    aa = 0.0
+    aw = 0.0
+    log_det = 0.0
+    for k in range(m):
+        aa += work[k] * work[k]
+        aw += work[k] * whitened[k]
+        log_det += 2.0 * math.log(factor[k, k])
+    shrink = 1.0 - speed_variance * aa
+    if not shrink > 0.0:
         return math.nan
-    l00 = math.sqrt(a00)
-    l10 = a10 / l00
-    l20 = a20 / l00
-    d11 = a11 - l10 * l10
-    if not d11 > 0.0:
-        return math.nan
-    l11 = math.sqrt(d11)
-    l21 = (a21 - l20 * l10) / l11
-    d22 = a22 - l20 * l20 - l21 * l21
-    if not d22 > 0.0:
-        return math.nan
-    l22 = math.sqrt(d22)
-    w0 = nu[0] / l00
-    w1 = (nu[1] - l10 * w0) / l11
-    w2 = (nu[2] - l20 * w0 - l21 * w1) / l22
-    log_det = 2.0 * (math.log(l00) + math.log(l11) + math.log(l22))
-    return float(-0.5 * (w0 * w0 + w1 * w1 + w2 * w2 + log_det))
+    return -0.5 * (nis + speed_variance * aw * aw / shrink + log_det + math.log(shrink))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -162,8 +157,8 @@ def estimate_step(
                                    jacobian, square, factor)
     log_likelihood = math.nan
     if updated >= 0:
-        log_likelihood = known_speed_log_likelihood(vectors, matrices, speed_z[0],
-                                                    speed[V_VARIANCE])
+        log_likelihood = known_speed_log_likelihood(nis, vectors, matrices, speed_z[0],
+                                                    speed[V_VARIANCE], speed_z[1])
         nis_mean[0] += (nis - nis_mean[0]) * c[C_DIVERGENCE_GAIN]
     if updated < 0 or nis_mean[0] > c[C_DIVERGENCE_NIS_LIMIT]:
         # an estimate that cannot be trusted restarts from the prior, and says so; the prior
