@@ -98,16 +98,15 @@ def update_vehicle_speed(
     slots 6 and 5 with the sensors' offsets taken off.
     """
     delta = signals[4]
-    ax = ax_mps2
     if math.isfinite(speed_signal_mps):
         reference = speed_signal_mps
         reference_var = c[C_SPEED_SIGNAL_VAR]
         slip_direction = 0.0
     else:
         driven = int(c[C_DRIVEN_AXLE])
-        braking = ax < BRAKING_MPS2
+        braking = ax_mps2 < BRAKING_MPS2
         # the way a slipping reference wheel errs: slower when braked, faster when driven
-        driving = driven == 2 and ax > -BRAKING_MPS2
+        driving = driven == 2 and ax_mps2 > -BRAKING_MPS2
         slip_direction = -1.0 if braking else (1.0 if driving else 0.0)
         if braking:
             reference = -math.inf
@@ -129,7 +128,7 @@ def update_vehicle_speed(
             reference /= count
         if braking:
             # the fastest braked wheel still slips (linear range), kappa = v_w / v - 1 < 0
-            kappa = c[C_BRAKING_REFERENCE_SHARE] * ax / (GRAVITY_MPS2 * p[P_CX_PER_LOAD])
+            kappa = c[C_BRAKING_REFERENCE_SHARE] * ax_mps2 / (GRAVITY_MPS2 * p[P_CX_PER_LOAD])
             reference /= 1.0 + max(kappa, _KAPPA_MIN)
         reference_var = c[C_WHEEL_SPEED_VAR]
     dt_s = t_s - state[V_LAST_T]  # inf at the first update
@@ -139,7 +138,7 @@ def update_vehicle_speed(
         state[V_VARIANCE] = reference_var
         return False
     # time update: v_x' = a_x + r v_y (a_x is the accelerometer's specific force)
-    state[V_SPEED] += dt_s * (ax + yaw_rate * vy_mps)
+    state[V_SPEED] += dt_s * (ax_mps2 + yaw_rate * vy_mps)
     state[V_VARIANCE] += c[C_SPEED_PROCESS_RATE] * dt_s
     innovation = reference - state[V_SPEED]
     if slip_direction != 0.0:
