@@ -87,6 +87,11 @@ ERROR_CASES: dict[str, tuple[Edit, str, str]] = {
         "tyre.cornering_load_sensitivity",
         "must be 0 to 0.9",
     ),
+    "rolling resistance in per cent": (
+        add("tyre", rolling_resistance_coefficient=1.2),
+        "tyre.rolling_resistance_coefficient",
+        "must be 0 to 0.05",
+    ),
     "one force curve without the other": (
         drop("tyre", "longitudinal_curve"),
         "tyre.longitudinal_curve",
@@ -308,8 +313,8 @@ def test_default_config_prints_what_is_decoded_and_sent(
     assert main(["check-config"]) == 0
     out = capsys.readouterr().out
     assert "ekf filter, exact and normalised tyre models weighed by the data (auto), 100 Hz" in out
-    assert ("tyre: tabulated force curves, load sensitivity 0.05 / 0.2; roll share front "
-            "0.60, drag area 0.65 m^2") in out
+    assert ("tyre: tabulated force curves, load sensitivity 0.05 / 0.2, rolling resistance "
+            "0.012; roll share front 0.60, drag area 0.65 m^2") in out
     decoded, sent = out.split("decoded:")[1].split("sent:")
     for row in (
         (

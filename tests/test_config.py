@@ -74,6 +74,7 @@ def test_default_config_is_the_interface_example() -> None:
     assert config.tyre.nominal_load_n == bench_tyre.nominal_load_n
     assert config.tyre.cornering_load_sensitivity == bench_tyre.load_sensitivity_y
     assert config.tyre.longitudinal_load_sensitivity == bench_tyre.load_sensitivity_x
+    assert config.tyre.rolling_resistance_coefficient == plant.rolling_resistance
     # its force curves are a rig sweep of the bench tyre, written to 4 decimals
     for written, swept in zip((config.tyre.longitudinal_curve, config.tyre.lateral_curve),
                               rig_force_curves(bench_tyre), strict=True):
@@ -91,7 +92,8 @@ def test_without_the_optional_model_keys_the_model_is_the_papers(tmp_path: Path)
         for key in ("roll_stiffness_share_front", "drag_area_m2"):
             del d["vehicle"][key]
         for key in ("nominal_load_n", "longitudinal_load_sensitivity",
-                    "cornering_load_sensitivity", "longitudinal_curve", "lateral_curve"):
+                    "cornering_load_sensitivity", "rolling_resistance_coefficient",
+                    "longitudinal_curve", "lateral_curve"):
             del d["tyre"][key]
 
     config = load_config(write_config(tmp_path, edit))

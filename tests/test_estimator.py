@@ -172,6 +172,27 @@ def test_the_braking_reference_is_corrected_for_its_own_slip():
         EstimatorSettings(braking_reference_share=1.5)
 
 
+def vx_error_rolling_freely(rolling_resistance: float) -> float:
+    """v_x - truth [m/s] after 2 s at 15 m/s, the rear (free) wheels rolling slow by the
+    slip of a rolling resistance f_r = 0.012, as a tyre carrying -f_r F_z does."""
+    tyre = TyreParameters(rolling_resistance_coefficient=rolling_resistance)
+    estimator = MuEstimator(VEHICLE, tyre)
+    slip = 0.012 / tyre.longitudinal_stiffness_per_load
+    truths = []
+    for t_ns, signals, truth in drive(np.full(4, 0.9), 2.0, lambda t: 0.0, speed_mps=15.0):
+        signals = signals.copy()
+        signals[Signal.WHEEL_SPEED_RL : Signal.WHEEL_SPEED_RR + 1] *= 1.0 - slip
+        estimator.step(t_ns, signals)
+        truths.append(truth[0])
+    # the inputs are taken at the centre of the 80 ms window: 4 steps back
+    return estimator.vx_mps - truths[-5]
+
+
+def test_the_free_wheels_reference_is_corrected_for_their_rolling_resistance():
+    assert vx_error_rolling_freely(0.0) == pytest.approx(-15.0 * 0.012 / 20.0, rel=0.05)
+    assert abs(vx_error_rolling_freely(0.012)) < 1e-9
+
+
 def vx_error_after_a_long_stop(offset_time_s: float, driven_axle: str = "front",
                                speed_signal: bool = False) -> tuple[float, float]:
     """|v_x - truth| [m/s] at the end of 3 s of braking at -2 % slip on every wheel, after 3 s

@@ -66,7 +66,8 @@ def describe(config: Config) -> str:
         f"{config.rate_hz:g} Hz; {v.mass_kg:g} kg, {v.driven_axle}-wheel drive",
         "tyre: " + ("tabulated force curves" if config.tyre.has_curves else "Dugoff's curve")
         + f", load sensitivity {config.tyre.longitudinal_load_sensitivity:g} / "
-        f"{config.tyre.cornering_load_sensitivity:g}; roll share front "
+        f"{config.tyre.cornering_load_sensitivity:g}, rolling resistance "
+        f"{config.tyre.rolling_resistance_coefficient:g}; roll share front "
         f"{v.front_roll_share:.2f}, drag area {v.drag_area_m2:g} m^2",
         f"e2e checks: crc {'on' if config.e2e.check_crc else 'off'}, counter "
         f"{'on' if config.e2e.check_counter else 'off'} "

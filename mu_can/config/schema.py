@@ -60,9 +60,10 @@ TYRE_OPTIONAL = {
     "nominal_load_n": Number(1000, 12000, "N"),
     "longitudinal_load_sensitivity": Number(0, 0.9),
     "cornering_load_sensitivity": Number(0, 0.9),
+    "rolling_resistance_coefficient": Number(0, 0.05),
 }
-"""Optional numeric ``tyre:`` keys: the load at which the stiffnesses hold, and how they fall
-with load (default 0: C = c F_z, as the paper)."""
+"""Optional numeric ``tyre:`` keys: the load at which the stiffnesses hold, how they fall
+with load (default 0: C = c F_z, as the paper), and the rolling resistance f_r (default 0)."""
 
 TYRE_CURVES = ("longitudinal_curve", "lateral_curve")
 """Optional ``tyre:`` keys, both or neither: tabulated force shapes instead of Dugoff's."""

@@ -3,8 +3,10 @@
 A scalar Kalman filter: the time update integrates the accelerometer (v_x' = a_x + r v_y,
 a_x with its offset taken off, which the conditioning learns where the wheels roll freely),
 the measurement is the reference speed of the wheels least likely to slip — the non-driven
-axle when driving, the fastest wheel when braking (every wheel is braked), the slowest when
-an all-wheel-drive car drives — or a configured speed-over-ground signal. A reference that
+axle when driving, corrected for the slip of its rolling resistance
+(``rolling_resistance_coefficient``), the fastest wheel when braking (every wheel is
+braked), the slowest when an all-wheel-drive car drives — or a configured speed-over-ground
+signal. A reference that
 disagrees with the prediction by more than the gate is a slip event: it is not used, and
 v_x rides on a_x until the wheels agree again. While every wheel may slip — braking, or an
 all-wheel-drive car accelerating — even the best wheel's slip biases the reference by as
@@ -35,7 +37,13 @@ from mu_can.estimator.settings import (
     C_SPEED_SIGNAL_VAR,
     C_WHEEL_SPEED_VAR,
 )
-from mu_can.vehicle.parameters import GRAVITY_MPS2, P_CX_PER_LOAD, P_WHEEL_X, P_WHEEL_Y
+from mu_can.vehicle.parameters import (
+    GRAVITY_MPS2,
+    P_CX_PER_LOAD,
+    P_ROLLING_RESISTANCE,
+    P_WHEEL_X,
+    P_WHEEL_Y,
+)
 
 # Slots of the observer's state array.
 V_SPEED = 0  # v_x estimate [m/s]
@@ -125,10 +133,15 @@ def update_vehicle_speed(
                 reference += v
                 count += 1
         if count > 0:
-            reference /= count
+            # a free wheel's tyre carries its rolling resistance, -f_r F_z: it rolls slow
+            reference /= count * (1.0 - p[P_ROLLING_RESISTANCE] / p[P_CX_PER_LOAD])
         if braking:
-            # the fastest braked wheel still slips (linear range), kappa = v_w / v - 1 < 0
-            kappa = c[C_BRAKING_REFERENCE_SHARE] * ax_mps2 / (GRAVITY_MPS2 * p[P_CX_PER_LOAD])
+            # the fastest braked wheel still slips (linear range), kappa = v_w / v - 1 < 0:
+            # its share of the deceleration, which includes every wheel's rolling resistance,
+            # and the rest of its own
+            share = c[C_BRAKING_REFERENCE_SHARE]
+            kappa = (share * ax_mps2 / GRAVITY_MPS2
+                     - (1.0 - share) * p[P_ROLLING_RESISTANCE]) / p[P_CX_PER_LOAD]
             reference /= 1.0 + max(kappa, _KAPPA_MIN)
         reference_var = c[C_WHEEL_SPEED_VAR]
     dt_s = t_s - state[V_LAST_T]  # inf at the first update

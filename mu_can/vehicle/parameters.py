@@ -42,9 +42,10 @@ P_DRAG_HALF = 18  # rho / 2 * C_d A [kg/m]
 P_FZ_NOMINAL = 19  # load at which the stiffnesses per load hold [N]
 P_LOAD_SENS_X = 20  # fall of the stiffness per load with the load increment [1]
 P_LOAD_SENS_Y = 21
+P_ROLLING_RESISTANCE = 22  # f_r: rolling-resistance torque f_r F_z R per wheel [1]
 # Packed force curves, CURVE_SIZE slots each; the first slot, the knot count, is 0 without
 # curves (Dugoff's shape).
-P_CURVE_X = 22
+P_CURVE_X = 23
 P_CURVE_Y = P_CURVE_X + CURVE_SIZE
 P_SIZE = P_CURVE_Y + CURVE_SIZE
 
@@ -117,6 +118,11 @@ class TyreParameters:
     grows, ``c (1 - q dfz)`` with ``dfz = (F_z - F_z0) / F_z0`` and ``q`` the load
     sensitivity (Pacejka's ``p_Ky`` family, 0.1-0.3 laterally). The paper's C = c F_z has
     ``q = 0``.
+
+    ``rolling_resistance_coefficient`` is f_r, the rolling-resistance torque f_r F_z R: a
+    free-rolling wheel's tyre carries -f_r F_z and so rolls slow by f_r / c_x. Taken as
+    rolling freely it holds v_x low by that slip, which at the driven wheels reads as more
+    drive force than they give: f_r g in a_x (0.12 m/s^2 at f_r = 0.012). 0: not modelled.
     """
 
     longitudinal_stiffness_per_load: float = 20.0
@@ -126,6 +132,7 @@ class TyreParameters:
     nominal_load_n: float = 4000.0
     longitudinal_load_sensitivity: float = 0.0
     cornering_load_sensitivity: float = 0.0
+    rolling_resistance_coefficient: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("longitudinal_stiffness_per_load", "cornering_stiffness_per_load",
@@ -137,6 +144,9 @@ class TyreParameters:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0.0 <= value < 1.0):
                 raise ValueError(f"{name} must lie in [0, 1), not {value!r}")
+        f_r = self.rolling_resistance_coefficient
+        if not (isinstance(f_r, int | float) and 0.0 <= f_r <= 0.05):
+            raise ValueError(f"rolling_resistance_coefficient must lie in [0, 0.05], not {f_r!r}")
         if (self.longitudinal_curve is None) != (self.lateral_curve is None):
             raise ValueError("give both longitudinal_curve and lateral_curve, or neither")
         for name in ("longitudinal_curve", "lateral_curve"):
@@ -172,6 +182,7 @@ def pack_parameters(vehicle: VehicleParameters, tyre: TyreParameters) -> NDArray
     p[P_FZ_NOMINAL] = tyre.nominal_load_n
     p[P_LOAD_SENS_X] = tyre.longitudinal_load_sensitivity
     p[P_LOAD_SENS_Y] = tyre.cornering_load_sensitivity
+    p[P_ROLLING_RESISTANCE] = tyre.rolling_resistance_coefficient
     p[P_CURVE_X : P_CURVE_X + CURVE_SIZE] = pack_curve(tyre.longitudinal_curve)
     p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE] = pack_curve(tyre.lateral_curve)
     return p
