@@ -16,13 +16,7 @@ import yaml
 
 from benchmarks.accuracy import Cell, cell_config, format_seed_summary, median_over_seeds, run_grid
 from mu_can.config import default_config_path, load_config
-from mu_can.evaluation import (
-    TruthSeries,
-    coverage,
-    read_estimate_table,
-    read_truth_table,
-    truth_at,
-)
+from mu_can.evaluation import EstimateSeries, read_estimate_table, read_truth_table, score_run
 
 END_TOLERANCE = 0.25  # estimate over the last second within +-25 % of the truth, every wheel
 COVERAGE_MIN = 0.50
@@ -73,12 +67,10 @@ def test_split_mu_braking_tells_the_sides_apart_despite_an_accelerometer_offset(
     # the low side's 0.3 itself: there the coverage is the prior's, not the stop's
     est = read_estimate_table(tmp_path / f"{cell.stem}.csv")
     truth = read_truth_table(tmp_path / "split_mu_peak.truth.csv")
-    t = est.t - truth.t[0]
-    braking = t >= 4.0
-    aligned = truth_at(TruthSeries(truth.t - truth.t[0], truth.mu, truth.util, truth.vx), t)
-    for w in range(4):
-        error = est.mu[braking, w] - aligned.mu[braking, w]
-        assert coverage(error, est.std[braking, w]) >= 0.9, w
+    braking = est.t - truth.t[0] >= 4.0
+    stop = score_run(EstimateSeries(est.t[braking], est.mu[braking], est.std[braking],
+                                    est.status[braking]), truth)
+    assert min(w.coverage for w in stop.wheels) >= 0.9, [w.coverage for w in stop.wheels]
 
 
 def test_the_seed_summary_keeps_never_settled_runs_in_its_median() -> None:

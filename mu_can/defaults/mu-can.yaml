@@ -32,8 +32,8 @@ tyre:                              # the two stiffnesses required, the rest opti
   nominal_load_n: 4045                    # 1000..12000 N: where the stiffnesses hold
   longitudinal_load_sensitivity: 0.05     # 0..0.9: stiffness per load c (1 - q dfz),
   cornering_load_sensitivity: 0.2         # dfz = (F_z - nominal) / nominal (default 0)
-  rolling_resistance_coefficient: 0.012   # 0..0.05: f_r, the free-rolling wheel's drag per
-                                          # load; its slip is taken off the wheels' v_x (0)
+  rolling_resistance_coefficient: 0.012   # 0..0.05: f_r, a free wheel's drag per load; its
+                                          # slip is taken off the wheels' v_x (default 0)
   # Force shape over the normalised slip demand d = c slip / mu (the linear force over the
   # peak): [d, F / (mu F_z)] pairs from a pure-slip rig sweep at the nominal load, peak 1.
   # Give both curves or neither; without them the shape is Dugoff's (eqs. 2-3). These are

@@ -6,18 +6,16 @@ the measurement is the reference speed of the wheels least likely to slip — th
 axle when driving, corrected for the slip of its rolling resistance
 (``rolling_resistance_coefficient``), the fastest wheel when braking (every wheel is
 braked), the slowest when an all-wheel-drive car drives — or a configured speed-over-ground
-signal. A reference that
-disagrees with the prediction by more than the gate is a slip event: it is not used, and
-v_x rides on a_x until the wheels agree again. While every wheel may slip — braking, or an
-all-wheel-drive car accelerating — even the best wheel's slip biases the reference by as
-much as the slip the tyre model needs to see, so v_x rides on a_x throughout, taking only
-references that prove it too low (braking) or too high (driving); its variance grows
-meanwhile and the estimator weighs the slip-fed measurements by it. The braking reference
-is corrected for the slip its own share of the braking gives it
-(``braking_reference_share``). After more than
-``max_gap_s`` without an update (inputs stale, time jumped) the observer starts again from
-the reference: the car may have stopped or sped up meanwhile, and a gate on the old speed
-would reject the true one for minutes.
+signal. A reference that disagrees with the prediction by more than the gate is a slip
+event: it is not used, and v_x rides on a_x until the wheels agree again. While every wheel
+may slip — braking, or an all-wheel-drive car accelerating — even the best wheel's slip
+biases the reference by as much as the slip the tyre model needs to see, so v_x rides on
+a_x throughout, taking only references that prove it too low (braking) or too high
+(driving); its variance grows meanwhile and the estimator weighs the slip-fed measurements
+by it. The braking reference is corrected for the slip its own share of the braking gives
+it (``braking_reference_share``). After more than ``max_gap_s`` without an update (inputs
+stale, time jumped) the observer starts again from the reference: the car may have stopped
+or sped up meanwhile, and a gate on the old speed would reject the true one for minutes.
 """
 
 from __future__ import annotations

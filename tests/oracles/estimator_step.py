@@ -3,7 +3,8 @@
 Conditioning, the filter's public ``predict`` and ``update`` (with their argument checks
 and exceptions), the model at the points and the assessment, in the order the ERRATA's
 filter runs them, on the estimator's own buffers. :class:`MuEstimator` runs the same parts
-as one compiled step; the two must agree bit for bit.
+as one compiled step; the two must agree bit for bit, but for the update's likelihood, which
+the two compute by different formulas (to 1e-12).
 """
 
 from __future__ import annotations
