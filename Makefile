@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench accuracy clean clean-cache
+.PHONY: demo test bench accuracy observability clean clean-cache
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,10 @@ bench: $(BIN)/.installed
 ## The accuracy benchmark: every scenario x scaling x filter x tyre form, scored against truth.
 accuracy: $(BIN)/.installed
 	$(BIN)/python -m benchmarks.accuracy --jobs 2
+
+## What the drives let any estimator know: the Cramer-Rao bound beside the filter's std.
+observability: $(BIN)/.installed
+	$(BIN)/python -m benchmarks.observability --seeds 6 --jobs 2
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

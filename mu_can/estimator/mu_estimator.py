@@ -8,13 +8,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.estimator.conditioning import W_AX_OFFSET, W_SIZE, W_YAW_OFFSET
-from mu_can.estimator.settings import EstimatorSettings, pack_settings
+from mu_can.estimator.settings import C_NORMALISED, EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.step import estimate_step
 from mu_can.estimator.vehicle_speed import V_SPEED, initial_speed_state
 from mu_can.filters import CubatureKalmanFilter, ExtendedKalmanFilter, UnscentedKalmanFilter
-from mu_can.vehicle.kernels import U_SIZE, U_VY
+from mu_can.vehicle.kernels import U_SIZE, U_VY, mu_sensitivity
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_parameters
 
 _NO_UPDATE = int(NO_UPDATE)
@@ -172,6 +172,22 @@ class MuEstimator:
         grade's), learnt on straight unbraked running and taken off the v_x integration
         [m/s^2]."""
         return float(self._window[W_AX_OFFSET])
+
+    def measurement_sensitivity(
+        self, mu: NDArray[np.float64], jacobian_out: NDArray[np.float64]
+    ) -> None:
+        """d(a_x, a_y, yaw acceleration) / d mu_i of the last step's measurement model at the
+        wheels' ``mu`` (4,), the other states at the estimate, into ``jacobian_out`` (3, 4).
+
+        With the step's measurement covariance ``filter.R``, what that step could tell any
+        estimator about each wheel: the Fisher information H^T R^-1 H (observability
+        analyses). Not part of the step; allocates nothing.
+        """
+        x = self._x_eval
+        x[:] = self.filter.x
+        x[:4] = mu
+        mu_sensitivity(x, self._p, self._u, self._c[C_NORMALISED] != 0.0, self._vy_index,
+                       jacobian_out)
 
     def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
         """Advance the estimate to time ``t_ns`` with the inputs of this step.

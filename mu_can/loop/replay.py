@@ -11,10 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
 
 from mu_can.busio.frames import Frame
 from mu_can.busio.summary import LogSummary
-from mu_can.loop.estimate_table import EstimateTableWriter, format_time_s
+from mu_can.loop.estimate_table import format_time_s
 from mu_can.loop.pipeline import Pipeline
 
 RESYNC_GAP_NS = 1_000_000_000
@@ -24,6 +28,14 @@ MAX_EXAMPLES = 5
 
 FrameSink = Callable[[Frame], None]
 Pacer = Callable[[int], None]
+
+
+class StepSink(Protocol):
+    """Receives each step's estimate: the estimate table's writer, or an analysis."""
+
+    def write(
+        self, t_ns: int, mu: NDArray[np.float64], std: NDArray[np.float64], status: int
+    ) -> None: ...
 
 
 @dataclass
@@ -68,7 +80,7 @@ class Replayer:
     pipeline
         The pipeline of the configuration.
     table
-        Receives one row per step, or None.
+        Receives each step's estimate (the estimate table's writer), or None.
     frame_sink
         Receives every output frame the daemon would have sent, or None.
     pace
@@ -79,7 +91,7 @@ class Replayer:
     def __init__(
         self,
         pipeline: Pipeline,
-        table: EstimateTableWriter | None = None,
+        table: StepSink | None = None,
         frame_sink: FrameSink | None = None,
         pace: Pacer | None = None,
     ) -> None:
