@@ -23,7 +23,7 @@ For each wheel the bound is read 3 s after its first physical excitation (truth 
 >= 0.5, the accuracy benchmark's clock and the issue's settling goal) and at the end of the
 drive (the truth's last stretch; a change of the truth restarts the bank). Printed as a
 percentage of the true mu: the worst wheel, and the bound on the four wheels' mean (the road).
-A per-wheel bound above 2.5 % at 3 s means no estimator can be within +-5 % there with 95 %
+A bound above 2.5 % at 3 s means no unbiased estimator can be within +-5 % there with 95 %
 confidence; the ``std`` columns give the filter's own. The exit code is 0: a measurement.
 """
 
@@ -77,10 +77,9 @@ class InformationRecorder:
         self._model = FisherInformation(prior_std)
         self._sensor = FisherInformation(prior_std)
         s = estimator.settings
-        sensor_var = DEFAULT_NOISE["ACCEL_X"].std ** 2
         # the model-error allowance of a_x, a_y and the yaw acceleration, taken off R
-        self._allowance = np.diag([s.accel_noise_mps2**2 - sensor_var,
-                                   s.accel_noise_mps2**2 - sensor_var,
+        self._allowance = np.diag([s.accel_noise_mps2**2 - DEFAULT_NOISE["ACCEL_X"].std**2,
+                                   s.accel_noise_mps2**2 - DEFAULT_NOISE["ACCEL_Y"].std**2,
                                    s.yaw_acceleration_model_error_radps2**2])
         self._jacobian = np.zeros((3, 4))
         self._previous: NDArray[np.float64] | None = None
@@ -242,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{UTIL_THRESHOLD:g}); end: the drive's last step. wheel, road: the bound under "
           f"the filter's own measurement covariance; sensors: the same without its "
           f"model-error allowance; std: the filter's own. Within +-5 % at 95 % needs a "
-          f"bound <= 2.5 %.")
+          f"bound <= 2.5 % (unbiased estimators).")
     return 0
 
 
