@@ -35,7 +35,7 @@ accuracy: $(BIN)/.installed
 
 ## What the drives let any estimator know: the Cramer-Rao bound beside the filter's std.
 observability: $(BIN)/.installed
-	$(BIN)/python -m benchmarks.observability --seeds 6 --jobs 2
+	$(BIN)/python -m benchmarks.observability --jobs 2
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

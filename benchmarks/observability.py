@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python -m benchmarks.observability --seeds 4 --jobs 2
+    python -m benchmarks.observability --jobs 2            # six seeds
     python -m benchmarks.observability --scenario paper_wet --scaling peak
 
 Every drive is simulated (``mu-can simulate``) and replayed through the daemon's pipeline
@@ -212,9 +212,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--scaling", action="append", choices=SCALINGS,
                         help="a friction scaling (repeatable; default both)")
     parser.add_argument("--config", type=Path, default=None,
-                        help="configuration to tune from (default: the packaged one)")
-    parser.add_argument("--seeds", type=int, default=4, metavar="N",
-                        help="simulator seeds 0..N-1 per drive (default 4)")
+                        help="base configuration (default: the packaged one)")
+    parser.add_argument("--seeds", type=int, default=6, metavar="N",
+                        help="simulator seeds 0..N-1 per drive (default 6)")
     parser.add_argument("--jobs", type=int, default=1, metavar="N",
                         help="drives replayed in parallel (default 1)")
     return parser.parse_args(argv)
