@@ -2,8 +2,9 @@
 
 For a constant mu and measurements z_k = h_k(mu) + v_k, v_k ~ N(0, R_k), the error
 covariance of any unbiased estimator is at least the inverse of the Fisher information
-sum_k H_k^T R_k^-1 H_k, H_k = dh_k / dmu at the true mu; with a Gaussian prior its
-information adds (the Bayesian bound of van Trees). Taken with the estimator's own
+sum_k H_k^T R_k^-1 H_k, H_k = dh_k / dmu at the true mu. The Gaussian prior's information
+is added, as in van Trees' Bayesian bound (here at the truth, not averaged over the prior),
+so that a wheel no measurement informs keeps the prior's std. Taken with the estimator's own
 measurement model (eq. 1, the Jacobian of eq. 12) the bound is optimistic twice over: the
 other states (v_x, v_y) count as known, and mu as constant (no process noise). An estimate
 whose std sits near the bound is limited by the drive and the sensors, not by the filter.
@@ -42,10 +43,10 @@ class FisherInformation:
         self.matrix += jacobian.T @ np.linalg.solve(covariance, jacobian)
 
     def bound_std(self) -> NDArray[np.float64]:
-        """(4,) the least one-sigma error of each wheel's mu any estimator can reach."""
+        """(4,) the least one-sigma error of each wheel's mu an unbiased estimator can reach."""
         return np.sqrt(np.diag(np.linalg.solve(self.matrix, np.eye(4))))
 
     def bound_mean_std(self) -> float:
-        """The least one-sigma error of the four wheels' mean (the road's mu)."""
+        """The least one-sigma error of the four wheels' mean (the road's mu), likewise."""
         ones = np.full(4, 0.25)
         return float(np.sqrt(ones @ np.linalg.solve(self.matrix, ones)))
