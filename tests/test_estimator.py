@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status, make_estimator
+from mu_can.estimator.settings import TyreModelForm
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import NOT_EXCITED_ANY
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
@@ -172,12 +173,15 @@ def test_the_braking_reference_is_corrected_for_its_own_slip():
         EstimatorSettings(braking_reference_share=1.5)
 
 
-def vx_error_rolling_freely(rolling_resistance: float) -> float:
+def vx_error_rolling_freely(rolling_resistance: float, model: TyreModelForm = "exact",
+                            stiffness_per_load: float = 20.0) -> float:
     """v_x - truth [m/s] after 2 s at 15 m/s, the rear (free) wheels rolling slow by the
-    slip of a rolling resistance f_r = 0.012, as a tyre carrying -f_r F_z does."""
+    slip of a rolling resistance f_r = 0.012 at ``stiffness_per_load``, as a tyre carrying
+    -f_r F_z does. The estimate starts, and stays, at the true mu 0.9."""
     tyre = TyreParameters(rolling_resistance_coefficient=rolling_resistance)
-    estimator = MuEstimator(VEHICLE, tyre)
-    slip = 0.012 / tyre.longitudinal_stiffness_per_load
+    estimator = MuEstimator(VEHICLE, tyre, EstimatorSettings(model=model, mu_initial=0.9,
+                                                             mu_initial_std=1e-3))
+    slip = 0.012 / stiffness_per_load
     truths = []
     for t_ns, signals, truth in drive(np.full(4, 0.9), 2.0, lambda t: 0.0, speed_mps=15.0):
         signals = signals.copy()
@@ -191,6 +195,17 @@ def vx_error_rolling_freely(rolling_resistance: float) -> float:
 def test_the_free_wheels_reference_is_corrected_for_their_rolling_resistance():
     assert vx_error_rolling_freely(0.0) == pytest.approx(-15.0 * 0.012 / 20.0, rel=0.05)
     assert abs(vx_error_rolling_freely(0.012)) < 1e-9
+
+
+def test_under_the_normalised_form_the_rolling_resistance_slip_scales_with_the_wheels_mu():
+    """The normalised form's stiffness is mu c_x (eq. 4): on a road that scales the whole
+    curve, a free wheel at mu 0.9 rolls slow by f_r / (0.9 c_x), and v_x is corrected for
+    that, where the exact form's c_x would leave it 15 x 0.012 x (1/18 - 1/20) m/s low. The
+    estimate is held at 0.9 +- 0.001, and the correction takes mu one sigma up."""
+    similar_road = 0.9 * 20.0
+    assert abs(vx_error_rolling_freely(0.012, "normalised", similar_road)) < 2e-5
+    assert vx_error_rolling_freely(0.012, "exact", similar_road) == pytest.approx(
+        -15.0 * 0.012 * (1 / similar_road - 1 / 20.0), rel=0.05)
 
 
 def vx_error_after_a_long_stop(offset_time_s: float, driven_axle: str = "front",

@@ -128,14 +128,15 @@ def condition_step(
     dx: NDArray[np.float64],
     point_work: NDArray[np.float64],
     z_work: NDArray[np.float64],
+    mu_std: NDArray[np.float64],
 ) -> int:
     """Condition the inputs of the step at ``t_s`` [s]; returns the status bits it found.
 
     Writes ``u``, ``z`` (3,), ``r_cov`` (3, 3), ``q`` (n, n) and ``dx`` (n,) in place; ``x``
-    is the filter's mean before the step, ``point_work`` (2, n) and ``z_work`` (2, 3) are
-    scratch. Every input is taken at the centre of the window, where the yaw-rate slope is
-    unbiased. With INPUTS_STALE, LOW_SPEED, WARMING_UP or INPUTS_IMPLAUSIBLE among the bits,
-    z is not to be used.
+    is the filter's mean before the step and ``mu_std`` (4,) its per-wheel std, ``point_work``
+    (2, n) and ``z_work`` (2, 3) are scratch. Every input is taken at the centre of the
+    window, where the yaw-rate slope is unbiased. With INPUTS_STALE, LOW_SPEED, WARMING_UP or
+    INPUTS_IMPLAUSIBLE among the bits, z is not to be used.
     """
     n_window = ring.shape[0]
     rate = c[C_RATE_HZ]
@@ -176,7 +177,7 @@ def condition_step(
     ay = centre[_AY]
     straight = _straight(centre[_DELTA], ay, centre[_YAW])
     if update_vehicle_speed(c, p, speed, t_s, centre, ax - window[W_AX_OFFSET], yaw_rate, vy,
-                            centre[_SPEED]):
+                            centre[_SPEED], x, mu_std):
         flags |= _BRIDGED
     vx = speed[V_SPEED]
     if vx < c[C_MIN_SPEED]:

@@ -137,7 +137,7 @@ def estimate_step(
     ``x_prior`` and ``covariance_prior``, and the step was assessed on the restarted filter.
     """
     flags = condition_step(c, p, t_s, signals, ring, ring_t, window, speed, x, u, z, r_cov, q,
-                           dx, speed_point, speed_z)
+                           dx, speed_point, speed_z, std)
     predicted = compiled.predict(kind, point_parameter, x, covariance, q, dx, variance_cap,
                                  bounds, at_bound, factor, points)
     if predicted < 0:

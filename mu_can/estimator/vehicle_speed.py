@@ -4,16 +4,17 @@ A scalar Kalman filter: the time update integrates the accelerometer (v_x' = a_x
 a_x with its offset taken off, which the conditioning learns where the wheels roll freely),
 the measurement is the reference speed of the wheels least likely to slip — the non-driven
 axle when driving, corrected for the slip of its rolling resistance
-(``rolling_resistance_coefficient``), the fastest wheel when braking (every wheel is
-braked), the slowest when an all-wheel-drive car drives — or a configured speed-over-ground
-signal. A reference that disagrees with the prediction by more than the gate is a slip
-event: it is not used, and v_x rides on a_x until the wheels agree again. While every wheel
-may slip — braking, or an all-wheel-drive car accelerating — even the best wheel's slip
-biases the reference by as much as the slip the tyre model needs to see, so v_x rides on
-a_x throughout, taking only references that prove it too low (braking) or too high
+(``rolling_resistance_coefficient``; the slip stiffness is the tyre-model form's own, which
+under the normalised form scales with the wheel's mu), the fastest wheel when braking (every
+wheel is braked), the slowest when an all-wheel-drive car drives — or a configured
+speed-over-ground signal. A reference that disagrees with the prediction by more than the
+gate is a slip event: it is not used, and v_x rides on a_x until the wheels agree again.
+While every wheel may slip — braking, or an all-wheel-drive car accelerating — even the best
+wheel's slip biases the reference by as much as the slip the tyre model needs to see, so v_x
+rides on a_x throughout, taking only references that prove it too low (braking) or too high
 (driving); its variance grows meanwhile and the estimator weighs the slip-fed measurements
-by it. The braking reference is corrected for the slip its own share of the braking gives
-it (``braking_reference_share``). After more than ``max_gap_s`` without an update (inputs
+by it. The braking reference is corrected for the slip its own share of the braking gives it
+(``braking_reference_share``). After more than ``max_gap_s`` without an update (inputs
 stale, time jumped) the observer starts again from the reference: the car may have stopped
 or sped up meanwhile, and a gate on the old speed would reject the true one for minutes.
 """
@@ -30,6 +31,8 @@ from mu_can.estimator.settings import (
     C_BRAKING_REFERENCE_SHARE,
     C_DRIVEN_AXLE,
     C_MAX_GAP_S,
+    C_MU_MAX,
+    C_NORMALISED,
     C_SPEED_GATE,
     C_SPEED_PROCESS_RATE,
     C_SPEED_SIGNAL_VAR,
@@ -86,6 +89,23 @@ def wheel_reference_speed(
 
 
 @numba.njit(cache=True, nogil=True)
+def slip_stiffness_per_load(
+    c: NDArray[np.float64], p: NDArray[np.float64], mu: NDArray[np.float64],
+    mu_std: NDArray[np.float64], wheel: int
+) -> float:
+    """The wheel's longitudinal slip stiffness per load in the linear range [1 per unit
+    slip]: the configured one under the exact form; under the normalised form, whose whole
+    force curve scales with mu (eq. 4), that times the wheel's mu one sigma above its
+    estimate (capped at ``mu_max``). The grippier side keeps the loop from v_x back to mu
+    weak: the filter takes v_x as given, and an estimate that drifted low would otherwise
+    raise v_x, lower the driven wheels' slip and drift lower still where nothing excites
+    the tyres (cruise)."""
+    if c[C_NORMALISED] != 0.0:
+        return float(p[P_CX_PER_LOAD] * min(mu[wheel] + mu_std[wheel], c[C_MU_MAX]))
+    return float(p[P_CX_PER_LOAD])
+
+
+@numba.njit(cache=True, nogil=True)
 def update_vehicle_speed(
     c: NDArray[np.float64],
     p: NDArray[np.float64],
@@ -96,12 +116,16 @@ def update_vehicle_speed(
     yaw_rate: float,
     vy_mps: float,
     speed_signal_mps: float,
+    mu: NDArray[np.float64],
+    mu_std: NDArray[np.float64],
 ) -> bool:
     """Advance the v_x observer to ``t_s`` [s]; returns True when the wheels were not used.
 
     ``signals`` holds the wheel speeds [m/s] in slots 0-3 and the road-wheel angle in slot 4
     (:class:`mu_can.estimator.signals.Signal`); ``ax_mps2`` and ``yaw_rate`` [rad/s] are
-    slots 6 and 5 with the sensors' offsets taken off.
+    slots 6 and 5 with the sensors' offsets taken off. ``mu`` (slots 0-3: the filter's
+    estimate) and ``mu_std`` (4,: its one sigma) set the reference wheels' slip stiffness
+    under the normalised form (:func:`slip_stiffness_per_load`).
     """
     delta = signals[4]
     if math.isfinite(speed_signal_mps):
@@ -121,25 +145,29 @@ def update_vehicle_speed(
         else:
             reference = 0.0
         count = 0
+        fastest = 0
         for w in range(4):
             v = wheel_reference_speed(p, w, signals[w], yaw_rate, vy_mps, delta)
             if braking:
-                reference = max(reference, v)
+                if v > reference:
+                    reference = v
+                    fastest = w
             elif driven == 2:
                 reference = min(reference, v)
             elif (driven == 0 and w >= 2) or (driven == 1 and w < 2):
-                reference += v
+                # a free wheel's tyre carries its rolling resistance, -f_r F_z: it rolls slow
+                reference += v / (1.0 - p[P_ROLLING_RESISTANCE]
+                                  / slip_stiffness_per_load(c, p, mu, mu_std, w))
                 count += 1
         if count > 0:
-            # a free wheel's tyre carries its rolling resistance, -f_r F_z: it rolls slow
-            reference /= count * (1.0 - p[P_ROLLING_RESISTANCE] / p[P_CX_PER_LOAD])
+            reference /= count
         if braking:
             # the fastest braked wheel still slips (linear range), kappa = v_w / v - 1 < 0:
             # its share of the deceleration, which includes every wheel's rolling resistance,
             # and the rest of its own
             share = c[C_BRAKING_REFERENCE_SHARE]
-            kappa = (share * ax_mps2 / GRAVITY_MPS2
-                     - (1.0 - share) * p[P_ROLLING_RESISTANCE]) / p[P_CX_PER_LOAD]
+            kappa = (share * ax_mps2 / GRAVITY_MPS2 - (1.0 - share) * p[P_ROLLING_RESISTANCE]
+                     ) / slip_stiffness_per_load(c, p, mu, mu_std, fastest)
             reference /= 1.0 + max(kappa, _KAPPA_MIN)
         reference_var = c[C_WHEEL_SPEED_VAR]
     dt_s = t_s - state[V_LAST_T]  # inf at the first update

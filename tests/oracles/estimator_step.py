@@ -43,7 +43,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
     f = e.filter
     flags = condition_step(
         e._c, e._p, (t_ns - e._t0_ns) * 1e-9, signals, e._ring, e._ring_t, e._window,
-        e._speed, f.x, e._u, e._z, f.R, f.Q, e._dx, e._speed_point, e._speed_z,
+        e._speed, f.x, e._u, e._z, f.R, f.Q, e._dx, e._speed_point, e._speed_z, e.std,
     )
     f.predict(e._dx)
     e.innovation_log_likelihood = math.nan
