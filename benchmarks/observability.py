@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import tempfile
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -41,13 +40,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from benchmarks.accuracy import SCALINGS, cell_config, simulate_log
+from benchmarks.accuracy import SCALINGS, cell_config, median_over_seeds, simulate_log
 from mu_can.busio import open_log
 from mu_can.config import default_config_path, load_config
 from mu_can.estimator.mu_estimator import MuEstimator
 from mu_can.estimator.status import NO_UPDATE
-from mu_can.evaluation import read_truth_table
-from mu_can.evaluation.accuracy import UTIL_THRESHOLD
+from mu_can.evaluation import TruthSeries, read_truth_table, truth_at
+from mu_can.evaluation.accuracy import UTIL_THRESHOLD, first_time, truth_segments
 from mu_can.evaluation.observability import FisherInformation
 from mu_can.loop.pipeline import Pipeline
 from mu_can.loop.replay import Replayer
@@ -68,11 +67,9 @@ class InformationRecorder:
     truth, for :func:`read_off` to pick the instants from.
     """
 
-    def __init__(self, estimator: MuEstimator, truth_t: NDArray[np.float64],
-                 truth_mu: NDArray[np.float64]) -> None:
+    def __init__(self, estimator: MuEstimator, truth: TruthSeries) -> None:
         self._estimator = estimator
-        self._truth_t = truth_t
-        self._truth_mu = truth_mu
+        self._truth = truth
         prior_std = estimator.settings.mu_initial_std
         self._model = FisherInformation(prior_std)
         self._sensor = FisherInformation(prior_std)
@@ -90,8 +87,7 @@ class InformationRecorder:
     def write(self, t_ns: int, mu: NDArray[np.float64], std: NDArray[np.float64],
               status: int) -> None:
         t = t_ns * 1e-9
-        row = max(int(np.searchsorted(self._truth_t, t, side="right")) - 1, 0)
-        truth = self._truth_mu[row]
+        truth = truth_at(self._truth, np.array([t])).mu[0]
         if self._previous is not None and np.any(np.abs(truth - self._previous) > 1e-9):
             self._model.restart()
             self._sensor.restart()
@@ -138,24 +134,23 @@ def _figures(bounds: NDArray[np.float64], std: NDArray[np.float64], mu: NDArray[
             100 * max(std[w] / mu[w] for w in wheels)]
 
 
-def read_off(recorder: InformationRecorder, truth_t: NDArray[np.float64],
-             truth_mu: NDArray[np.float64], truth_util: NDArray[np.float64]) -> Reading:
+def read_off(recorder: InformationRecorder, truth: TruthSeries) -> Reading:
     """The figures 3 s after each wheel's first excitation in the truth's last stretch
     (worst over the wheels, each at its own instant), and at the drive's last step."""
     t = np.asarray(recorder.t)
     bounds = np.asarray(recorder.bounds)
     std = np.asarray(recorder.std)
-    rows = np.clip(np.searchsorted(truth_t, t, side="right") - 1, 0, truth_t.size - 1)
-    mu = truth_mu[rows]
-    util = truth_util[rows]
+    aligned = truth_at(truth, t)
+    mu = aligned.mu
     last = len(t) - 1
-    changes = np.flatnonzero(np.any(np.abs(np.diff(mu, axis=0)) > 1e-9, axis=1))
-    start = int(changes[-1]) + 1 if changes.size else 0
+    # the truth's last stretch starts at the last change of any wheel's mu, where the
+    # recorder restarted its bank
+    start = max(truth_segments(t, mu[:, w])[-1][0] for w in range(4))
     per_wheel = []
     for w in range(4):
-        excited = np.flatnonzero(util[start:, w] >= UTIL_THRESHOLD)
-        if excited.size:
-            k = min(int(np.searchsorted(t, t[start + excited[0]] + SETTLE_S)), last)
+        clock = first_time(t, aligned.util[:, w] >= UTIL_THRESHOLD, start)
+        if not math.isnan(clock):
+            k = min(int(np.searchsorted(t, clock + SETTLE_S)), last)
             per_wheel.append(_figures(bounds[k], std[k], mu[k], [w]))
     settle = [max(f[i] for f in per_wheel) for i in range(5)] if per_wheel else [math.nan] * 5
     return Reading(*settle, *_figures(bounds[last], std[last], mu[last], range(4)))
@@ -172,12 +167,12 @@ def run_drive(args: tuple[str, str, int, Path]) -> Reading:
         pipeline = Pipeline(config)
         estimator = pipeline.estimator
         assert isinstance(estimator, MuEstimator)
-        recorder = InformationRecorder(estimator, truth.t, truth.mu)
+        recorder = InformationRecorder(estimator, truth)
         replayer = Replayer(pipeline, recorder)
         frames, summary = open_log(log, wanted_ids=pipeline.decoder.frame_keys)
         replayer.feed(frames, summary)
         replayer.finish()
-    return read_off(recorder, truth.t, truth.mu, truth.util)
+    return read_off(recorder, truth)
 
 
 _COLUMNS = (("scenario", 18), ("scaling", 7), ("form", 10),
@@ -196,8 +191,8 @@ def format_table(rows: Sequence[tuple[str, str, Sequence[Reading]]]) -> list[str
     lines = [header, "-" * len(header)]
     for scenario, scaling, readings in rows:
         def median(name: str, of: Sequence[Reading] = readings) -> str:
-            values = [getattr(r, name) for r in of if not math.isnan(getattr(r, name))]
-            return f"{statistics.median(values):.1f}" if values else "-"
+            value = median_over_seeds([getattr(r, name) for r in of])
+            return "-" if math.isnan(value) else f"{value:.1f}"
 
         lines.append(_row([scenario, scaling, FORM_OF_SCALING[scaling],
                            *(median(f.name) for f in Reading.__dataclass_fields__.values())]))
