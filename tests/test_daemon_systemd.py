@@ -87,6 +87,6 @@ def test_an_instance_lives_and_dies_with_its_can_interface():
     assert "break" in found["BindsTo"][0][1].lower()
 
 
-def test_the_readme_bridge_recipe_allows_loopback_ip():
-    readme = (UNITS.parent / "README.md").read_text()
-    assert "IPAddressAllow=localhost" in readme
+def test_the_documented_bridge_recipe_allows_loopback_ip():
+    recipe = (UNITS.parent / "docs" / "operations.md").read_text()
+    assert "IPAddressAllow=localhost" in recipe
