@@ -46,9 +46,9 @@ def test_below_the_floor_is_scored_only_where_a_floor_is_given():
     assert math.isnan(column_honesty(*args).below_floor)
 
 
-def test_below_the_use_compares_with_the_truths_friction_in_use():
+def test_below_the_use_compares_with_the_truths_friction_in_use_within_a_margin():
     mu = np.array([0.5, 0.5, 0.5, 0.5])
-    in_use = np.array([0.1, 0.5, 0.51, 0.7])
+    in_use = np.array([0.1, 0.515, 0.53, 0.7])  # 0.015 below is within sensor error
     score = column_honesty(mu, np.full(4, 0.2), np.full(4, 0.8), in_use, ALL, ~ALL)
     assert score.below_use == pytest.approx(0.5)
 

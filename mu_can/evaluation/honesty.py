@@ -17,8 +17,10 @@ Below the floor
     tyres to be using. That floor bounds the road's load-weighted mean (a wheel on the slippery
     side of a split road may lie below it), so it is scored at the road only: NaN elsewhere.
 Below the use
-    The estimate below the friction the truth's tyres use at that level: what no honest
-    estimate may claim, however uncertain.
+    The estimate below the friction the truth's tyres use at that level by more than
+    ``0.02``, the sensor error the floor may carry (an accelerometer's offset of 0.15 m/s^2
+    and a tilt of 1 deg are each 0.015-0.017 g): what no honest estimate may claim, however
+    uncertain.
 Availability
     The level is informed: its wheel's NOT_EXCITED bit clear; an axle with either of its
     wheels', the road with any wheel's.
@@ -56,6 +58,8 @@ LOW_USE = 0.25
 """Friction in use [g] below which the tyres say nothing of a high mu."""
 LOW_BOUND = 0.6
 """``mu + 2 std`` below this at low use is a confident "slippery road"."""
+USE_MARGIN = 0.02
+"""How far below the truth's friction in use an estimate may sit within sensor error [1]."""
 
 # The level estimates as means of the wheels' (FL FR RL RR): front, rear, road.
 _LEVEL_WEIGHTS = np.array([
@@ -160,7 +164,7 @@ def column_honesty(mu: FloatArray, std: FloatArray, truth: FloatArray, in_use: F
         coverage=coverage(error, std),
         confidently_wrong=_share(confidently_wrong(error, std)),
         below_floor=math.nan if floor is None else _share(mu < floor),
-        below_use=_share(mu < in_use),
+        below_use=_share(mu < in_use - USE_MARGIN),
         availability=_share(informed),
         low_use_low=_share(low),
     )
