@@ -30,9 +30,11 @@ bench: $(BIN)/.installed
 	$(BIN)/python -m benchmarks.soak
 	$(BIN)/python -m benchmarks.startup
 
-## The accuracy benchmark: every scenario x scaling x filter x tyre form, scored against truth.
+## The accuracy benchmark: every scenario x scaling x filter x tyre form, scored against truth;
+## then the honesty benchmark: the spec-sheet config over tyres x vehicles x sensors x roads.
 accuracy: $(BIN)/.installed
 	$(BIN)/python -m benchmarks.accuracy --jobs 2
+	$(BIN)/python -m benchmarks.honesty --jobs 2
 
 ## What the drives let any estimator know: the Cramer-Rao bound beside the filter's std.
 observability: $(BIN)/.installed
