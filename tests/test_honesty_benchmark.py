@@ -1,0 +1,36 @@
+"""The honesty benchmark's grid and one cell of it run end to end through the CLI."""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks.honesty import QUICK_TYRES, build_grid, main, parse_args
+from mu_can.simulation.tyre import HELD_OUT_TYRES
+
+
+def test_the_quick_grid_holds_every_vehicle_and_road_and_the_held_out_tyres():
+    cells = build_grid(parse_args(["--quick"]))
+    assert len(cells) == len(QUICK_TYRES) * 4 * 4 * 2 * 2
+    assert HELD_OUT_TYRES <= {c.tyre for c in cells}
+    assert {c.vehicle for c in cells} == {"sedan", "suv", "rwd", "awd"}
+    assert {c.held_out for c in cells} == {True, False}
+    assert all(c.held_out for c in cells if c.vehicle == "awd")
+
+
+def test_stiffness_errors_are_given_in_percent():
+    cells = build_grid(parse_args(["--stiffness-error", "30/-30", "--scenario", "cruise"]))
+    assert {c.stiffness_error for c in cells} == {(0.3, -0.3)}
+    with pytest.raises(SystemExit):
+        parse_args(["--stiffness-error", "30"])
+
+
+def test_one_cell_is_simulated_replayed_and_summarised(capsys):
+    code = main(["--vehicle", "sedan", "--tyre", "summer_touring", "--scenario", "cruise",
+                 "--sensors", "ideal", "--road", "flat", "--scaling", "peak",
+                 "--stiffness-error", "30/-30", "--cells"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "sedan/summer_touring/cruise/ideal/flat/peak/s0/c+30-30  wheel " in out
+    assert "tuning: 1 cells" in out and "failed" not in out
+    for level in ("wheel", "axle", "road"):
+        assert any(line.startswith(f"{level} ") for line in out.splitlines())
