@@ -13,7 +13,8 @@ replayed with ``mu-can replay x.log --config <spec.yaml> --out x.csv``, both in-
 ``mu_can.cli.main.main``. ``spec.yaml`` is what a user writes from the spec sheet,
 ``mu_can.simulation.vehicles.write_config(vehicle, path, None, stiffness_error)``: no tyre
 data, the generic slip stiffnesses off by the cell's error (default +30 % / -30 % and the
-reverse). The tables are scored by :mod:`mu_can.evaluation.honesty` (definitions there).
+reverse), and the signals' timeouts fitted to the profile's frame rates (:func:`spec_config`).
+The tables are scored by :mod:`mu_can.evaluation.honesty` (definitions there).
 
 Printed, per level and apart for the tuning cells and the held-out ones (an ``awd`` car or a
 held-out tyre): the share of cells meeting each goal, with the worst cell of each score, and
@@ -38,6 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from mu_can.cli.main import main as cli_main
 from mu_can.evaluation.honesty import (
@@ -104,13 +106,32 @@ def _run_cli(argv: Sequence[str]) -> tuple[int, str]:
     return code, captured.getvalue()
 
 
+def spec_config(cell: Cell, path: Path) -> Path:
+    """Write the spec-sheet config of ``cell`` to ``path``, each signal's timeout fitted to
+    the rate its profile sends the message at.
+
+    The bench's DBC gives every message its own cycle time (10-20 ms) whatever rate the
+    profile sends it at; a car that sends at 13 Hz has a DBC saying so, from which the
+    default timeout is 3 cycle times (INTERFACE section 2), and so does this config.
+    """
+    write_config(BENCH_VEHICLES[cell.vehicle], path, None, cell.stiffness_error)
+    profile = SENSOR_PROFILES[cell.sensors]
+    if profile.frame_rates_hz:
+        top = yaml.safe_load(path.read_text(encoding="utf-8"))
+        for entry in top["signals"].values():
+            rate_hz = profile.frame_rate_hz(entry["message"])
+            if rate_hz is not None:
+                entry["timeout_s"] = round(3.0 / rate_hz, 6)
+        path.write_text(yaml.safe_dump(top, sort_keys=False), encoding="utf-8")
+    return path
+
+
 def run_cell(cell: Cell) -> CellResult:
     """Simulate, replay and score one cell in a directory of its own, removed after."""
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="mu_honesty_") as tmp:
         directory = Path(tmp)
-        config = write_config(BENCH_VEHICLES[cell.vehicle], directory / "spec.yaml", None,
-                              cell.stiffness_error)
+        config = spec_config(cell, directory / "spec.yaml")
         log = directory / "x.log"
         simulate = ["simulate", "--scenario", cell.scenario, "--vehicle", cell.vehicle,
                     "--tyre", cell.tyre, "--sensors", cell.sensors, "--friction-scaling",

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
-import pytest
+from dataclasses import replace
 
-from benchmarks.honesty import QUICK_TYRES, build_grid, main, parse_args
+import pytest
+import yaml
+
+from benchmarks.honesty import QUICK_TYRES, Cell, build_grid, main, parse_args, spec_config
+from mu_can.config import load_config
 from mu_can.simulation.tyre import HELD_OUT_TYRES
 
 
@@ -34,3 +38,14 @@ def test_one_cell_is_simulated_replayed_and_summarised(capsys):
     assert "tuning: 1 cells" in out and "failed" not in out
     for level in ("wheel", "axle", "road"):
         assert any(line.startswith(f"{level} ") for line in out.splitlines())
+
+
+def test_the_spec_config_times_each_signal_out_after_three_of_its_frames(tmp_path):
+    harsh = Cell("sedan", "winter", "cruise", "harsh", "flat", "peak", 0, (0.3, -0.3))
+    signals = yaml.safe_load(spec_config(harsh, tmp_path / "h.yaml").read_text())["signals"]
+    assert signals["steering_wheel_angle"]["timeout_s"] == pytest.approx(3.0 / 13.0, abs=1e-6)
+    assert signals["yaw_rate"]["timeout_s"] == pytest.approx(3.0 / 83.0, abs=1e-6)
+    assert load_config(tmp_path / "h.yaml").vehicle == load_config(
+        spec_config(replace(harsh, sensors="ideal"), tmp_path / "i.yaml")).vehicle
+    ideal = yaml.safe_load((tmp_path / "i.yaml").read_text())["signals"]
+    assert all("timeout_s" not in entry for entry in ideal.values())
