@@ -5,6 +5,8 @@
 after excitation (and again after every change of the truth), steady-state error, 2-sigma
 coverage, availability, the confidently-wrong rate and, for split friction, whether left and
 right are told apart. :mod:`.goals` states the issue's accuracy goals against those scores.
+:mod:`.honesty` scores the table's every level (wheels, axles, road) for honesty: coverage,
+confident errors, the floor, the friction in use and confident lows at low use.
 """
 
 from mu_can.evaluation.accuracy import (
