@@ -133,7 +133,8 @@ EFFECTS: dict[str, tuple[tuple[str, ...], dict[str, object]]] = {
         ("--sensor-effect", "rate=WHEEL_SPEEDS:100/STEERING:10/IMU:20/VEHICLE_SPEED:10,"
                             "frame_loss=15%,blackout=6:6.5"), {"timeout_s": 0.3}),
     **{f"flipped_{signal}": (("--sensor-effect", f"flip={signal}"), {})
-       for signal in ("ACCEL_X", "ACCEL_Y", "YAW_RATE", "STEER_ANGLE")},
+       for signal in ("ACCEL_X", "ACCEL_Y", "YAW_RATE", "STEER_ANGLE", "WHEEL_SPEED_FL")},
+    "flipped_SPEED": (("--sensor-effect", "flip=SPEED"), {"speed_signal": True}),
     "stiffness_+30%/-30%": ((), {"stiffness_error": (0.3, -0.3)}),
     "stiffness_-30%/+30%": ((), {"stiffness_error": (-0.3, 0.3)}),
     "held_out_vehicle_awd": ((), {"vehicle": "awd"}),
@@ -206,6 +207,15 @@ XFAIL: dict[tuple[str, str], str] = {
         "confidently wrong 18.1%; front mu+2std<0.6 at low use 22.1%; rear confidently wrong "
         "36.1%; rear mu+2std<0.6 at low use 69.3%; road confidently wrong 25.2%; road "
         "mu+2std<0.6 at low use 23.5%"),
+    ("flipped_WHEEL_SPEED_FL", "cruise"): (
+        "fl fr rl rr mu+2std<0.6 at low use 98.6/97.8/97.8/97.8%; front rear road 98.3/98.0/"
+        "98.2%"),
+    ("flipped_WHEEL_SPEED_FL", "paper_dry"): (
+        "fl fr rl rr mu+2std<0.6 at low use 96.5/27.7/29.4/72.7%; front rear road 57.6/71.1/"
+        "71.4%; road confidently wrong 0.3%"),
+    ("flipped_SPEED", "paper_dry"): (
+        "fr mu+2std<0.6 at low use 0.5%; front confidently wrong 11.9%; front mu+2std<0.6 at "
+        "low use 1.0%; rear confidently wrong 0.4%; road confidently wrong 1.1%"),
     ("stiffness_+30%/-30%", "paper_dry"): (
         "fr mu+2std<0.6 at low use 1.0%; front confidently wrong 9.7%; front mu+2std<0.6 at low"
         " use 1.0%; road confidently wrong 3.0%"),
@@ -285,9 +295,23 @@ def test_a_blackout_raises_inputs_stale_and_slow_frames_do_not(drive, scenario):
     pytest.param("STEER_ANGLE", marks=pytest.mark.xfail(strict=True, reason=(
         "the sign check weighs a_y against v_x r and a_x against the wheels, not the "
         "steering: a flipped steering angle raised SIGN_SUSPECT in no step of the drive"))),
+    pytest.param("WHEEL_SPEED_FL", marks=pytest.mark.xfail(strict=True, reason=(
+        "a flipped wheel speed raises WHEEL_RADIUS_MISMATCH (a faulty wheel), not "
+        "SIGN_SUSPECT, which would name the fix"))),
+    pytest.param("SPEED", marks=pytest.mark.xfail(strict=True, reason=(
+        "a flipped speed signal raises SPEED_SIGNAL_MISMATCH (v_x from the wheels), not "
+        "SIGN_SUSPECT, which would name the fix"))),
 ])
 def test_a_flipped_sign_raises_sign_suspect(drive, signal):
     assert drive(f"flipped_{signal}", NEAR_LIMIT).raised(Status.SIGN_SUSPECT).any()
+
+
+@pytest.mark.parametrize(("signal", "bit"), [
+    ("WHEEL_SPEED_FL", Status.WHEEL_RADIUS_MISMATCH),
+    ("SPEED", Status.SPEED_SIGNAL_MISMATCH),
+])
+def test_a_flipped_wheel_or_speed_signal_raises_at_least_its_mismatch_flag(drive, signal, bit):
+    assert drive(f"flipped_{signal}", NEAR_LIMIT).raised(bit)[-100:].all()
 
 
 @pytest.mark.skipif(not hasattr(Status, "ROAD_SLOPE"),
