@@ -343,7 +343,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--scaling", action="append", choices=SCALINGS)
     parser.add_argument("--stiffness-error", action="append", type=_error_pair,
                         metavar="EX/EY", help="the configured stiffnesses' error in %% "
-                        "(longitudinal/cornering; default 30/-30 and -30/30)")
+                        "(longitudinal/cornering; default 30/-30 and -30/30; a negative "
+                        "first value after =, as --stiffness-error=-30/30)")
     parser.add_argument("--seed", type=int, default=0, help="first simulator seed (default 0)")
     parser.add_argument("--seeds", type=int, default=1, metavar="N",
                         help="seeds from --seed on (default 1)")
