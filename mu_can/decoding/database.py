@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import cantools
 from cantools.database.can import Database, Message, Node
 from cantools.errors import Error as CantoolsError
 
+from mu_can.decoding.dbc_cache import cache_dir, load_cached
 from mu_can.decoding.errors import DbcError
 
 PROJECT_DBC_DIR = Path(__file__).parents[1] / "dbc"
@@ -25,7 +26,9 @@ REFERENCE_DBC = PROJECT_DBC_DIR / "reference_vehicle.dbc"
 PathLike = str | os.PathLike[str]
 
 
-def load_database(paths: PathLike | Sequence[PathLike]) -> Database:
+def load_database(
+    paths: PathLike | Sequence[PathLike], environ: Mapping[str, str] = os.environ
+) -> Database:
     """Load one or more DBC files, plus :data:`OUTPUT_DBC`, into one database.
 
     Each file is parsed strictly (overlapping signals, signals beyond the frame are errors).
@@ -37,6 +40,8 @@ def load_database(paths: PathLike | Sequence[PathLike]) -> Database:
     ----------
     paths
         A DBC path or a sequence of them (any format cantools reads, by extension).
+    environ
+        Names the cache of parsed files (:func:`~mu_can.decoding.dbc_cache.cache_dir`).
 
     Returns
     -------
@@ -60,8 +65,9 @@ def load_database(paths: PathLike | Sequence[PathLike]) -> Database:
     nodes: list[Node] = []
     by_name: dict[str, tuple[Message, str]] = {}
     by_id: dict[tuple[int, bool], tuple[Message, str]] = {}
+    folder = cache_dir(environ)
     for path in files:
-        db = _load_one(path)
+        db = _load_one(path, folder)
         nodes.extend(node for node in db.nodes if node.name not in {n.name for n in nodes})
         for message in db.messages:
             key = (message.frame_id, message.is_extended_frame)
@@ -80,12 +86,13 @@ def load_database(paths: PathLike | Sequence[PathLike]) -> Database:
     return Database(messages=messages, nodes=nodes, strict=True)
 
 
-def _load_one(path: str) -> Database:
-    """Parse one file strictly, turning every failure into a :class:`DbcError`."""
+def _load_one(path: str, folder: Path | None) -> Database:
+    """Parse one file strictly, or take its parse from ``folder``; every failure a
+    :class:`DbcError`."""
     if not os.path.isfile(path):
         raise DbcError(path, "no such file")
     try:
-        db = cantools.database.load_file(path, strict=True)
+        db = load_cached(path, _parse, folder)
     except OSError as error:
         raise DbcError(path, f"cannot read: {error.strerror or error}") from error
     except (CantoolsError, ValueError, KeyError) as error:
@@ -96,6 +103,11 @@ def _load_one(path: str) -> Database:
     if not db.messages:
         raise DbcError(path, "defines no messages")
     return db
+
+
+def _parse(path: str) -> Database:
+    # cantools' annotation admits its other database kinds; _load_one refuses them.
+    return cantools.database.load_file(path, strict=True)  # type: ignore[return-value]
 
 
 def _same_file(a: PathLike, b: PathLike) -> bool:
