@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import math
 import re
+import threading
 
 import numpy as np
 import pytest
+from can.interfaces import virtual
 
 from mu_can.cli.main import main
+from mu_can.config import load_config
 from mu_can.demo.report import settle_times_s, status_text
-from mu_can.demo.runner import CHANNEL_PREFIX
+from mu_can.demo.runner import CHANNEL_PREFIX, run_demo, unique_channel
 from mu_can.estimator.status import Status
+from mu_can.simulation import simulate
+from mu_can.simulation.tyre import FrictionScaling
 
 _NUMBER = r"(\d+\.\d\d| -- )"
 _LEVEL = rf"{_NUMBER}±{_NUMBER}"
@@ -24,8 +29,6 @@ _LINE = re.compile(rf"^t=\s+(\d+\.\d) s  truth( \d\.\d\d){{4}} \| est"
 def no_leaked_virtual_channels():
     """Fail a test that leaves a demo's virtual channel open."""
     yield
-    from can.interfaces import virtual
-
     leaked = [name for name in virtual.channels if str(name).startswith(CHANNEL_PREFIX)]
     assert not leaked, f"virtual channels left open: {leaked}"
 
@@ -94,3 +97,30 @@ def test_status_names_group_the_wheels():
                        | Status.AT_BOUND) == "INPUTS_STALE NOT_EXCITED_FL_RL AT_BOUND"
     assert status_text(int(Status.NOT_EXCITED_FL | Status.NOT_EXCITED_FR | Status.NOT_EXCITED_RL
                            | Status.NOT_EXCITED_RR)) == "NOT_EXCITED"
+
+
+class _QueueWatch:
+    """A demo's live-line stream that, at each line, notes the longest queue of any node on
+    the demo's virtual channel: a node nobody reads would hold every frame sent so far."""
+
+    def __init__(self, channel: str) -> None:
+        self.channel = channel
+        self.longest: list[int] = []
+
+    def write(self, text: str) -> int:
+        self.longest.append(max(q.qsize() for q in virtual.channels[self.channel]))
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+@pytest.mark.timeout(90)
+def test_no_demo_bus_node_piles_up_frames_unread():
+    channel = unique_channel()
+    watch = _QueueWatch(channel)
+    simulation = simulate("paper_dry", 3.0, FrictionScaling.from_name("peak"), 0)
+    result = run_demo(load_config(None), simulation, threading.Event(), watch, channel=channel)
+    assert result.output_frames > 100
+    # A second apart, over 500 frames cross the bus each second.
+    assert len(watch.longest) >= 2 and max(watch.longest) < 50

@@ -157,15 +157,18 @@ def run_demo(config: Config, simulation: Simulation, stop: threading.Event, out:
     # Left in reverse order: simulator, then daemon (its last frames still reach the
     # consumer), then the consumer, then the buses.
     with ExitStack() as stack:
-        consumer = OutputConsumer(stack.enter_context(_virtual_bus(channel, receive_filters())),
-                                  clock)
-        feed_bus = stack.enter_context(_virtual_bus(channel, []))
+        # The simulated car and the ECU reading the output are one bus node: python-can's
+        # virtual bus copies every frame into each other node's queue, so a second node
+        # would queue every output frame unread (and the ECU every input frame), copies
+        # that cost the process's CPU while the daemon's loop needs it.
+        bench_bus = stack.enter_context(_virtual_bus(channel, receive_filters()))
+        consumer = OutputConsumer(bench_bus, clock)
         stack.enter_context(_running(_Worker(lambda: consumer.run(consumer_stop), "consumer"),
                                      consumer_stop))
         daemon_thread = stack.enter_context(_running(_Worker(daemon.run, "daemon"), daemon_stop))
         if _wait_open(daemon, daemon_thread, stop):
             origin_ns = clock()
-            feed = _Worker(lambda: send_realtime(feed_bus, frames, clock, feed_stop.wait,
+            feed = _Worker(lambda: send_realtime(bench_bus, frames, clock, feed_stop.wait,
                                                  feed_stop), "simulator")
             with _running(feed, feed_stop):
                 elapsed_s = _print_lines(out, simulation, consumer, stop, feed, clock,
