@@ -10,7 +10,10 @@ cache emptied (``NUMBA_CACHE_DIR`` a fresh folder), of that short replay and of 
 on a virtual bus until it sends ``READY=1`` to a notify socket; ``mu-can warm-up`` on an empty
 cache and on a full one. The kernels' path is the environment's (``MU_CAN_KERNELS``; the
 header names it): with the kernels compiled at install, an empty cache compiles only the
-simulator's, for ``warm-up``.
+simulator's, for ``warm-up``. Warm runs share one cache of parsed DBC files, filled by the
+first; each cold run starts with an empty one. Python's bytecode cache is always written
+(``PYTHONDONTWRITEBYTECODE`` is dropped), as an install leaves it: without it every start
+would also compile the package's sources, about 0.2 s.
 """
 
 from __future__ import annotations
@@ -82,10 +85,12 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="runs of each warm figure")
     parser.add_argument("--cold-runs", type=int, default=2, help="runs of each cold figure")
     args = parser.parse_args()
-    env = dict(os.environ)
     rows: list[tuple[str, list[float]]] = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("PYTHONDONTWRITEBYTECODE", "CACHE_DIRECTORY")}
+        env["XDG_CACHE_HOME"] = str(tmp / "user-cache")
         drive, first = tmp / "drive.log", tmp / "first_step.log"
         subprocess.run([*MU_CAN, "simulate", "--scenario", "paper_dry", "--out", str(drive)],
                        env=env, check=True, stderr=subprocess.DEVNULL)
@@ -94,7 +99,8 @@ def main() -> None:
         subprocess.run([*MU_CAN, "warm-up"], env=env, check=True, stdout=subprocess.DEVNULL)
 
         def cold_env() -> dict[str, str]:
-            return {**env, "NUMBA_CACHE_DIR": tempfile.mkdtemp(dir=tmp, prefix="cache-")}
+            cold = tempfile.mkdtemp(dir=tmp, prefix="cache-")
+            return {**env, "NUMBA_CACHE_DIR": cold, "XDG_CACHE_HOME": cold}
 
         rows.append(("python -c pass", measure(args.runs, lambda: timed(
             [sys.executable, "-c", "pass"], env))))
