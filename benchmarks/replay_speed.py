@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -79,12 +80,14 @@ def replay_mu_can(log: Path, table: Path, model: TyreModelForm | None = None) ->
 
 
 def replay_whole_process(log: Path, table: Path, runs: int = 3) -> float:
-    """Least wall time [s] of ``mu-can replay log --out table`` as a process of its own."""
+    """Least wall time [s] of ``mu-can replay log --out table`` as a process of its own,
+    with the bytecode cache written as an install leaves it (``benchmarks.startup``)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     times = []
     for _ in range(runs):
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "mu_can", "replay", str(log), "--out", str(table)],
-                       check=True, stderr=subprocess.DEVNULL)
+                       env=env, check=True, stderr=subprocess.DEVNULL)
         times.append(time.perf_counter() - start)
     return min(times)
 
@@ -148,7 +151,8 @@ def main() -> None:
         n_frames = write_log(log, args.duration)
         print(f"log: {args.duration:.0f} s, {n_frames} frames "
               f"({n_frames / args.duration:.0f} frames/s, {OTHER_IDS + 3} IDs); "
-              f"kernels: {active_path()}")
+              f"kernels: {active_path()}; load average {os.getloadavg()[0]:.1f} "
+              f"on {os.cpu_count()} CPUs")
         ours = replay_mu_can(log, Path(tmp) / "estimate.csv")
         one_form = replay_mu_can(log, Path(tmp) / "estimate_exact.csv", "exact")
         baseline = replay_baseline(log)
@@ -160,6 +164,7 @@ def main() -> None:
     print(f"{name:34s}{baseline:10.2f}{args.duration / baseline:14.0f}")
     name = "mu-can replay, whole process, wall"
     print(f"{name:34s}{process:10.2f}{args.duration / process:14.0f}")
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
     print(f"mu_can is {baseline / ours:.1f}x faster than the baseline "
           f"({baseline / process:.1f}x with its whole process in wall time)")
 

@@ -8,18 +8,20 @@ warm replay (kernels cached) of a log holding the first 10 ms of a bench drive, 
 start-up plus the first estimator step, and of the whole 30 s drive; a cold start, numba's
 cache emptied (``NUMBA_CACHE_DIR`` a fresh folder), of that short replay and of ``mu-can run``
 on a virtual bus until it sends ``READY=1`` to a notify socket; ``mu-can warm-up`` on an empty
-cache and on a full one. The kernels' path is the environment's (``MU_CAN_KERNELS``; the
-header names it): with the kernels compiled at install, an empty cache compiles only the
-simulator's, for ``warm-up``. Warm runs share one cache of parsed DBC files, filled by the
-first; each cold run starts with an empty one. Python's bytecode cache is always written
-(``PYTHONDONTWRITEBYTECODE`` is dropped), as an install leaves it: without it every start
-would also compile the package's sources, about 0.2 s.
+cache and on a full one; beside each, the least CPU time of the process (user and system),
+which a shared machine disturbs less than the wall time. The kernels' path is the environment's
+(``MU_CAN_KERNELS``; the header names it): with the kernels compiled at install, an empty cache
+compiles only the simulator's, for ``warm-up``. Warm runs share one cache of parsed DBC files,
+filled by the first; each cold run starts with an empty one. Python's bytecode cache is always
+written (``PYTHONDONTWRITEBYTECODE`` is dropped), as an install leaves it: without it every
+start would also compile the package's sources, about 0.2 s.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import signal
 import socket
 import statistics
@@ -76,8 +78,21 @@ def first_frames(log: Path, out: Path, until_ns: int) -> None:
     out.write_text("".join(kept))
 
 
-def measure(runs: int, run: Callable[[], float]) -> list[float]:
-    return [run() for _ in range(runs)]
+def children_cpu_s() -> float:
+    """CPU time [s] of this process's children that have ended, user and system."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def measure(runs: int, run: Callable[[], float]) -> list[tuple[float, float]]:
+    """``(wall, CPU)`` [s] of each of ``runs`` calls of ``run``: the wall time it returns,
+    and the CPU time of the process it waited for."""
+    samples = []
+    for _ in range(runs):
+        before_s = children_cpu_s()
+        wall_s = run()
+        samples.append((wall_s, children_cpu_s() - before_s))
+    return samples
 
 
 def main() -> None:
@@ -85,7 +100,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="runs of each warm figure")
     parser.add_argument("--cold-runs", type=int, default=2, help="runs of each cold figure")
     args = parser.parse_args()
-    rows: list[tuple[str, list[float]]] = []
+    rows: list[tuple[str, list[tuple[float, float]]]] = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         env = {k: v for k, v in os.environ.items()
@@ -119,15 +134,16 @@ def main() -> None:
             config, cold_env()))))
         rows.append(("warm-up, cold cache", measure(args.cold_runs, lambda: timed(
             [*MU_CAN, "warm-up"], cold_env()))))
-    base = min(rows[0][1])
+    base = min(wall for wall, _ in rows[0][1])
     print(f"whole processes, wall time over runs; load average {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} CPUs; kernels: {active_path()}")
-    print(f"{'':40s}{'runs':>5s}{'min s':>9s}{'median s':>10s}{'min - python':>14s}")
+    print(f"{'':40s}{'runs':>5s}{'min s':>9s}{'median s':>10s}{'min - python':>14s}"
+          f"{'min CPU s':>11s}")
     for name, samples in rows:
-        low = min(samples)
-        print(f"{name:40s}{len(samples):5d}{low:9.2f}{statistics.median(samples):10.2f}"
-              f"{low - base:14.2f}")
-
+        walls = [wall for wall, _ in samples]
+        low = min(walls)
+        print(f"{name:40s}{len(samples):5d}{low:9.2f}{statistics.median(walls):10.2f}"
+              f"{low - base:14.2f}{min(cpu for _, cpu in samples):11.2f}")
 
 if __name__ == "__main__":
     main()
