@@ -10,13 +10,15 @@ auto: both tyre-model forms side by side). filterpy's filters get the already co
 inputs of the same steps and only do their predict + update, with the measurement function a
 filterpy user would write — the same model in plain numpy, one point per call — and again
 with mu_can's compiled model as their measurement function, which leaves only the filter
-machinery to compare. Then tracemalloc watches 100k steps for net memory growth.
+machinery to compare. The steps over 1 ms are counted, with those in which the process was
+preempted (another process ran). Then tracemalloc watches 100k steps for net memory growth.
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import resource
 import time
 import tracemalloc
 
@@ -43,6 +45,7 @@ from tests.own_model_drive import drive, sine_steer
 VEHICLE = VehicleParameters()
 TYRE = TyreParameters()
 RATE_HZ = 100.0
+SLOW_STEP_US = 1000.0  # far beyond any step's own cost: what the machine, not the step, did
 
 ConditionedStep = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 """(u, z, R, Q, dx) of one step that made a measurement update."""
@@ -59,9 +62,11 @@ def record_drive(duration_s: float) -> tuple[list[int], list[np.ndarray]]:
 
 def time_mu_can(times: list[int], signals: list[np.ndarray], repeats: int,
                 tyre: TyreParameters = TYRE,
-                settings: EstimatorSettings | None = None) -> np.ndarray:
-    """Per-step wall time [us] of the estimator's step over ``repeats`` passes of the drive."""
-    samples = []
+                settings: EstimatorSettings | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step wall time [us] of the estimator's step over ``repeats`` passes of the drive,
+    and for each step whether the process was preempted in it (an involuntary context
+    switch: the machine ran something else)."""
+    samples, preempted = [], []
     period_ns = times[1] - times[0]
     span_ns = times[-1] + period_ns
     estimator: MuEstimator | MultipleModelEstimator = make_estimator(
@@ -70,10 +75,16 @@ def time_mu_can(times: list[int], signals: list[np.ndarray], repeats: int,
     for r in range(repeats):
         offset = r * span_ns
         for t_ns, s in zip(times, signals, strict=True):
+            switches = _involuntary_switches()
             start = clock()
             estimator.step(t_ns + offset, s)
             samples.append(clock() - start)
-    return np.array(samples) / 1e3
+            preempted.append(_involuntary_switches() > switches)
+    return np.array(samples) / 1e3, np.array(preempted)
+
+
+def _involuntary_switches() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_nivcsw
 
 
 def conditioned_steps(times: list[int], signals: list[np.ndarray]) -> list[ConditionedStep]:
@@ -165,10 +176,11 @@ def main() -> None:
 
     times, signals = record_drive(args.duration)
     time_mu_can(times[:200], signals[:200], 1)  # load the compiled kernels
-    ours = time_mu_can(times, signals, args.repeats)
+    ours, ours_preempted = time_mu_can(times, signals, args.repeats)
     default = load_config(None)
-    ours_curves = time_mu_can(times, signals, args.repeats, default.tyre)
-    ours_default = time_mu_can(times, signals, args.repeats, default.tyre, default.estimator)
+    ours_curves, curves_preempted = time_mu_can(times, signals, args.repeats, default.tyre)
+    ours_default, default_preempted = time_mu_can(times, signals, args.repeats, default.tyre,
+                                                  default.estimator)
     steps = conditioned_steps(times, signals)
     peers = [
         (f"filterpy {kind.upper()}, {h} h", time_filterpy(kind, steps, 1, h == "compiled"))
@@ -184,6 +196,12 @@ def main() -> None:
     for name, samples in rows:
         median = float(np.median(samples))
         print(f"{name:30s}{median:10.1f}{np.percentile(samples, 99):10.1f}{median / base:14.1f}x")
+    for name, samples, preempted in (("exact Dugoff", ours, ours_preempted),
+                                     ("tabulated curves", ours_curves, curves_preempted),
+                                     ("default config", ours_default, default_preempted)):
+        slow = samples > SLOW_STEP_US
+        print(f"mu_can, {name}: {int(slow.sum())} of {slow.size} steps over "
+              f"{SLOW_STEP_US / 1e3:g} ms, {int((slow & preempted).sum())} of them preempted")
     for n_steps in (args.memory_steps // 10, args.memory_steps):
         growth = memory_growth(times, signals, n_steps)
         print(f"tracemalloc, mu_can's allocations still held after {n_steps} steps: {growth} B")
