@@ -21,7 +21,9 @@ from mu_can.vehicle.kernels import (
     U_YAW_RATE,
     dugoff_forces,
     measure_points,
+    measure_points_scaled,
     mu_sensitivity,
+    mu_sensitivity_scaled,
     vertical_loads,
     wheel_slip,
 )
@@ -284,6 +286,54 @@ def test_mu_jacobian_matches_finite_differences(case, mus, normalised, tyre):
     scale = np.abs(fd).max() + 1e-3
     np.testing.assert_allclose(jac, fd, atol=2e-4 * scale)
 
+
+
+@settings(max_examples=200)
+@given(manoeuvre, st.lists(st.floats(0.01, 1.4), min_size=4, max_size=4),
+       st.lists(st.floats(0.4, 2.5), min_size=4, max_size=4), st.booleans(),
+       st.sampled_from(TYRES))
+def test_scaled_stiffness_points_match_oracle(case, mus, scales, normalised, tyre):
+    vx, vy, r, delta, ratios, ax, ay = case
+    ws = vx * np.array(ratios)
+    p = pack_parameters(VEHICLE, tyre)
+    u = model_inputs(vx, vy, r, delta, ws, ax, ay)
+    u[U_FZ : U_FZ + 4] = vertical_loads(p, ax, ay)
+    points = np.array([[*mus, vy], [*mus[::-1], -vy]])
+    factors = np.array(scales)
+    y = np.zeros((2, 3))
+    measure_points_scaled(points, p, u, normalised, 4, y, factors)
+    expected = oracle.measure(VEHICLE, tyre, points, vx, r, delta, ws, ax, ay, normalised,
+                              scales=factors)
+    np.testing.assert_allclose(y, expected, rtol=1e-9, atol=1e-9)
+    # factors of 1 are the configured stiffnesses, bit for bit
+    unscaled = np.zeros((2, 3))
+    measure_points(points, p, u, normalised, 4, unscaled)
+    measure_points_scaled(points, p, u, normalised, 4, y, np.ones(4))
+    np.testing.assert_array_equal(y, unscaled)
+
+
+@settings(max_examples=100)
+@given(manoeuvre, st.lists(st.floats(0.1, 1.3), min_size=4, max_size=4),
+       st.lists(st.floats(0.4, 2.5), min_size=4, max_size=4), st.booleans(),
+       st.sampled_from(TYRES))
+def test_scaled_mu_jacobian_matches_finite_differences(case, mus, scales, normalised, tyre):
+    vx, vy, r, delta, ratios, ax, ay = case
+    p = pack_parameters(VEHICLE, tyre)
+    u = model_inputs(vx, vy, r, delta, vx * np.array(ratios), ax, ay)
+    x = np.array([*mus, vy])
+    factors = np.array(scales)
+    jac = np.zeros((3, 4))
+    mu_sensitivity_scaled(x, p, u, normalised, 4, jac, factors)
+    h = 1e-6
+    points = np.repeat(x[None, :], 8, axis=0)
+    for w in range(4):
+        points[2 * w, w] += h
+        points[2 * w + 1, w] -= h
+    y = np.zeros((8, 3))
+    measure_points_scaled(points, p, u, normalised, 4, y, factors)
+    fd = (y[0::2] - y[1::2]).T / (2 * h)
+    scale = np.abs(fd).max() + 1e-3
+    np.testing.assert_allclose(jac, fd, atol=2e-4 * scale)
 
 def test_normalised_measurement_is_linear_in_mu():
     u = model_inputs(16.7, 0.2, 0.3, 0.08, np.array([16.5, 17.2, 16.6, 17.1]), -1.0, 4.0)

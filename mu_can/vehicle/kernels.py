@@ -191,11 +191,14 @@ def stiffnesses_per_load(p: NDArray[np.float64], fz_n: float) -> tuple[float, fl
 @_jit
 def wheel_forces(
     p: NDArray[np.float64], mu: float, fz_n: float, alpha_rad: float, kappa: float,
-    normalised: bool,
+    normalised: bool, cx_scale: float, cy_scale: float,
 ) -> tuple[float, float]:
     """Tyre forces (F_x, F_y) [N] in the wheel frame, on the configured force shape:
-    Dugoff's (:func:`dugoff_forces`) or the tabulated one (:mod:`force_curves`)."""
+    Dugoff's (:func:`dugoff_forces`) or the tabulated one (:mod:`force_curves`), with the
+    stiffnesses per load times ``cx_scale`` and ``cy_scale`` [1]."""
     cx, cy = stiffnesses_per_load(p, fz_n)
+    cx *= cx_scale
+    cy *= cy_scale
     if p[P_CURVE_X] == 0.0:  # no knots: Dugoff
         return dugoff_forces(mu, fz_n, alpha_rad, kappa, cx, cy, normalised)
     fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
@@ -207,10 +210,12 @@ def wheel_forces(
 @_jit
 def wheel_force_sensitivity(
     p: NDArray[np.float64], mu: float, fz_n: float, alpha_rad: float, kappa: float,
-    normalised: bool,
+    normalised: bool, cx_scale: float, cy_scale: float,
 ) -> tuple[float, float]:
     """d(F_x, F_y) / d mu [N] of :func:`wheel_forces`, in the wheel frame."""
     cx, cy = stiffnesses_per_load(p, fz_n)
+    cx *= cx_scale
+    cy *= cy_scale
     if p[P_CURVE_X] != 0.0:  # knots: the tabulated shape
         _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
                                       p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
@@ -225,6 +230,14 @@ def wheel_force_sensitivity(
     return math.copysign(cx * s * fz_n * d_gain, kappa), cy * tan_alpha * fz_n * d_gain
 
 
+# Slots of the stiffness factors ``scales`` (4,) on the configured stiffnesses per load.
+S_LONGITUDINAL = 0  # 2 slots: front, rear axle
+S_CORNERING = 2  # 2 slots: front, rear axle
+S_SIZE = 4
+UNIT_SCALES = np.ones(S_SIZE)
+"""The configured stiffnesses themselves."""
+
+
 @_jit
 def measure_points(
     points: NDArray[np.float64],
@@ -234,11 +247,26 @@ def measure_points(
     vy_index: int,
     z_out: NDArray[np.float64],
 ) -> None:
+    """:func:`measure_points_scaled` on the configured stiffnesses."""
+    measure_points_scaled(points, p, u, normalised, vy_index, z_out, UNIT_SCALES)
+
+
+@_jit
+def measure_points_scaled(
+    points: NDArray[np.float64],
+    p: NDArray[np.float64],
+    u: NDArray[np.float64],
+    normalised: bool,
+    vy_index: int,
+    z_out: NDArray[np.float64],
+    scales: NDArray[np.float64],
+) -> None:
     """Predicted body measurements (a_x, a_y, yaw acceleration) at every state point (eq. 1).
 
     ``points`` is (n_points, n): columns 0-3 the per-wheel mu, column ``vy_index`` the
     lateral speed vy [m/s]; with ``vy_index`` < 0 vy is read from ``u``. Further columns are
-    not read. ``z_out`` is (n_points, 3).
+    not read. ``z_out`` is (n_points, 3). ``scales`` (slots ``S_*``) are factors on the
+    configured stiffnesses per load, longitudinal and cornering, per axle.
     The yaw row uses each wheel's own lever arms (x_i, y_i): the rear-wheel terms of the
     paper's J(3,3), J(3,4) lack the 1/2 and the sign (ERRATA, eq. 12).
 
@@ -265,6 +293,9 @@ def measure_points(
     for w in range(4):
         x_w = p[P_WHEEL_X + w]
         y_w = p[P_WHEEL_Y + w]
+        axle = 0 if w < 2 else 1
+        cx_scale = scales[S_LONGITUDINAL + axle]
+        cy_scale = scales[S_CORNERING + axle]
         first_vy = first_mu = first_alpha = first_kappa = first_fx = first_fy = 0.0
         for k in range(n_points):
             vy = points[k, vy_index] if vy_index >= 0 else u[U_VY]
@@ -277,7 +308,8 @@ def measure_points(
                     alpha, kappa = first_alpha, first_kappa
                 else:
                     alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
-                fx, fy = wheel_forces(p, mu, u[U_FZ + w], alpha, kappa, normalised)
+                fx, fy = wheel_forces(p, mu, u[U_FZ + w], alpha, kappa, normalised, cx_scale,
+                                      cy_scale)
                 if w < 2:
                     # eq. 1: front forces rotate by the steer angle into the body frame
                     fx, fy = fx * cos_d - fy * sin_d, fx * sin_d + fy * cos_d
@@ -302,7 +334,22 @@ def mu_sensitivity(
     vy_index: int,
     jacobian_out: NDArray[np.float64],
 ) -> None:
-    """Analytic d(a_x, a_y, yaw acceleration) / d mu_i at the state ``x``, into (3, 4).
+    """:func:`mu_sensitivity_scaled` on the configured stiffnesses."""
+    mu_sensitivity_scaled(x, p, u, normalised, vy_index, jacobian_out, UNIT_SCALES)
+
+
+@_jit
+def mu_sensitivity_scaled(
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    u: NDArray[np.float64],
+    normalised: bool,
+    vy_index: int,
+    jacobian_out: NDArray[np.float64],
+    scales: NDArray[np.float64],
+) -> None:
+    """Analytic d(a_x, a_y, yaw acceleration) / d mu_i at the state ``x``, into (3, 4), on
+    the stiffnesses times ``scales`` (:func:`measure_points_scaled`).
 
     ``x`` is laid out as a row of :func:`measure_points`' ``points``.
 
@@ -318,7 +365,10 @@ def mu_sensitivity(
     vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     for w in range(4):
         alpha, kappa = wheel_slip(p, w, vx, vy, r, delta, u[U_WHEEL_SPEED + w])
-        dfx, dfy = wheel_force_sensitivity(p, x[w], u[U_FZ + w], alpha, kappa, normalised)
+        axle = 0 if w < 2 else 1
+        dfx, dfy = wheel_force_sensitivity(p, x[w], u[U_FZ + w], alpha, kappa, normalised,
+                                           scales[S_LONGITUDINAL + axle],
+                                           scales[S_CORNERING + axle])
         if w < 2:
             c = math.cos(delta)
             sn = math.sin(delta)

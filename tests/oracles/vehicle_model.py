@@ -63,22 +63,28 @@ def slips(
     return alpha, kappa
 
 
-def stiffnesses(t: TyreParameters, fz: Array) -> tuple[Array, Array]:
-    """c_x, c_y per unit load at ``fz``: c (1 - q (F_z - F_z0) / F_z0), at least 0.3 c."""
+def stiffnesses(
+    t: TyreParameters, fz: Array, scales: tuple[Array, Array] = (1.0, 1.0)
+) -> tuple[Array, Array]:
+    """c_x, c_y per unit load at ``fz``: c (1 - q (F_z - F_z0) / F_z0), at least 0.3 c, times
+    the factors ``scales`` (s_x, s_y) broadcast against ``fz``."""
     dfz = (fz - t.nominal_load_n) / t.nominal_load_n
     share_x = np.maximum(1 - t.longitudinal_load_sensitivity * dfz, 0.3)
     share_y = np.maximum(1 - t.cornering_load_sensitivity * dfz, 0.3)
-    return t.longitudinal_stiffness_per_load * share_x, t.cornering_stiffness_per_load * share_y
+    return (t.longitudinal_stiffness_per_load * share_x * scales[0],
+            t.cornering_stiffness_per_load * share_y * scales[1])
 
 
 def dugoff(
-    mu: Array, fz: Array, alpha: Array, kappa: Array, t: TyreParameters, normalised: bool
+    mu: Array, fz: Array, alpha: Array, kappa: Array, t: TyreParameters, normalised: bool,
+    scales: tuple[Array, Array] = (1.0, 1.0),
 ) -> tuple[Array, Array]:
-    """Dugoff forces (eqs. 2-4) in the wheel frame; broadcasting over any leading shape."""
+    """Dugoff forces (eqs. 2-4) in the wheel frame; broadcasting over any leading shape;
+    ``scales`` the factors on the stiffnesses (:func:`stiffnesses`)."""
     if normalised:
-        fx1, fy1 = dugoff(np.ones_like(mu), fz, alpha, kappa, t, normalised=False)
+        fx1, fy1 = dugoff(np.ones_like(mu), fz, alpha, kappa, t, False, scales)
         return mu * fx1, mu * fy1
-    c_x, c_y = stiffnesses(t, fz)
+    c_x, c_y = stiffnesses(t, fz, scales)
     cx = c_x * fz
     cy = c_y * fz
     s = np.abs(kappa)
@@ -103,15 +109,16 @@ def _curve(points: tuple[tuple[float, float], ...]) -> Callable[[Array], Array]:
 
 
 def curve_tyre(
-    mu: Array, fz: Array, alpha: Array, kappa: Array, t: TyreParameters, normalised: bool
+    mu: Array, fz: Array, alpha: Array, kappa: Array, t: TyreParameters, normalised: bool,
+    scales: tuple[Array, Array] = (1.0, 1.0),
 ) -> tuple[Array, Array]:
     """Forces of the tabulated curves: F = mu F_z g(rho) d / rho over the demand vector
     d = (c_x kappa_ISO, c_y tan alpha) / mu, rho = |d|; normalised: mu times F at mu = 1."""
     if normalised:
-        fx1, fy1 = curve_tyre(np.ones_like(mu), fz, alpha, kappa, t, normalised=False)
+        fx1, fy1 = curve_tyre(np.ones_like(mu), fz, alpha, kappa, t, False, scales)
         return mu * fx1, mu * fy1
     assert t.longitudinal_curve is not None and t.lateral_curve is not None  # has_curves
-    c_x, c_y = stiffnesses(t, fz)
+    c_x, c_y = stiffnesses(t, fz, scales)
     kappa_iso = np.where(kappa > 0, kappa / (1 - kappa), kappa)
     with np.errstate(divide="ignore", invalid="ignore"):
         dx, dy = c_x * kappa_iso / mu, c_y * np.tan(alpha) / mu
@@ -134,10 +141,13 @@ def measure(
     ay: float,
     normalised: bool = False,
     vy: float = 0.0,
+    scales: Array | None = None,
 ) -> Array:
-    """(n_points, 3) predicted (a_x, a_y, r') for state points (mu x4 [, vy]), eq. 1."""
+    """(n_points, 3) predicted (a_x, a_y, r') for state points (mu x4 [, vy]), eq. 1; with
+    ``scales`` (4,), factors on the stiffnesses per load (longitudinal front, rear; cornering
+    front, rear)."""
     return measure_at_loads(v, t, points, vx, r, delta, wheel_speed,
-                            vertical_loads(v, ax, ay), normalised, vy)
+                            vertical_loads(v, ax, ay), normalised, vy, scales)
 
 
 def measure_at_loads(
@@ -151,13 +161,19 @@ def measure_at_loads(
     fz: Array,
     normalised: bool = False,
     vy: float = 0.0,
+    scales: Array | None = None,
 ) -> Array:
     """:func:`measure` for given vertical loads ``fz`` (4,) [N]."""
     points = np.atleast_2d(points)
     vys = points[:, 4] if points.shape[1] > 4 else np.full(points.shape[0], vy)
     alpha, kappa = slips(v, vx, vys, r, delta, wheel_speed)
+    factors: tuple[Array, Array] = (1.0, 1.0)
+    if scales is not None:
+        axle = np.array([0, 0, 1, 1])
+        factors = (np.asarray(scales)[axle], np.asarray(scales)[2 + axle])
     tyre_model = curve_tyre if t.has_curves else dugoff
-    fx, fy = tyre_model(np.maximum(points[:, :4], 0.0), fz, alpha, kappa, t, normalised)
+    fx, fy = tyre_model(np.maximum(points[:, :4], 0.0), fz, alpha, kappa, t, normalised,
+                        factors)
     steer = np.array([delta, delta, 0.0, 0.0])
     body_x = fx * np.cos(steer) - fy * np.sin(steer)
     body_y = fx * np.sin(steer) + fy * np.cos(steer)
