@@ -52,14 +52,14 @@ _REDRAW: tuple[str, tuple[Arg, ...]] = ("int64", (_F1, _F2, _F2, "float64", _F2)
 ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
     # the step: time and inputs, the estimator's buffers (from the excitation reference to
     # the levels: those of the excitation, the floor and the levels), then the filter's
-    # kernel_state
+    # kernel_state, then the learnt stiffness factors' buffer
     "mu_can.estimator.step.estimate_step": (
         "Tuple((int64, float64, float64, int64, int64))",
         ("float64", _F1, _F1, _F1, _F2, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2, _F2, _F1,
          _F2, _F1, _F1, _F1, _F2,
          _F1, _F1, _F1, _F2, _F2, _F1, _F1, _F1,
          "int64", "float64", _F1, _F2, _F2, _F2, _F1, _F2, _B1, _F2, _F2, _F2, _F3, _F2, _F2,
-         _F2, _F2, _F3),
+         _F2, _F2, _F3, _F1),
     ),
     # the estimator's construction: the static load split and the prior's levels
     "mu_can.vehicle.kernels.vertical_loads": (

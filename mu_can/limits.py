@@ -114,6 +114,8 @@ TYRE_OPTIONAL = {
     "longitudinal_load_sensitivity": Limit(0, 0.9, "", "q_x: fall of c_x with the load"),
     "cornering_load_sensitivity": Limit(0, 0.9, "", "q_y: fall of c_y with the load"),
     "rolling_resistance_coefficient": Limit(0, 0.05, "", "f_r"),
+    "stiffness_std": Limit(0, 1, "", "relative one-sigma of the stiffnesses per load"),
+    "shape_error_share": Limit(0, 0.5, "", "one-sigma error of the force shape, per mu"),
 }
 """The tyre's optional numbers; the defaults (load sensitivity and f_r 0) are the paper's."""
 
@@ -149,6 +151,7 @@ ESTIMATOR = {
     "wheel_radius_std": Limit(0, 0.1, "", "prior one-sigma of a wheel's rolling-radius factor"),
     "speed_signal_scale_std": Limit(0, 0.2, "", "prior one-sigma of the speed signal's scale"),
     "wheel_calibration_time_s": Limit(1, 600, "s", "time constant of the radius calibration"),
+    "stiffness_rate_per_s": Limit(0, 1, "1/s", "variance growth of a log stiffness factor"),
     "max_gap_s": Limit(0.01, 10, "s", "step gap that restarts the input window"),
     "excitation_std": Limit(0.001, 1, "", "std an excited wheel reaches"),
     "excitation_time_s": Limit(0.01, 60, "s", "time in which it reaches it"),

@@ -79,7 +79,7 @@ def test_every_numeric_parameter_has_a_limit_that_holds_its_default(cls: type) -
     numeric = {
         f.name for f in fields(cls)
         if isinstance(f.default, int | float) and not isinstance(f.default, bool)
-        or f.name == "roll_stiffness_share_front"
+        or f.name in ("roll_stiffness_share_front", "stiffness_std", "shape_error_share")
     }
     assert numeric == set(CLASSES[cls])
     for f in fields(cls):

@@ -17,7 +17,14 @@ from mu_can.estimator.conditioning import (
 )
 from mu_can.estimator.floor import initial_floor_state
 from mu_can.estimator.levels import L_MU_IN_USE, L_SIZE, axle_weights, write_levels
-from mu_can.estimator.settings import C_NORMALISED, EstimatorSettings, pack_settings
+from mu_can.estimator.settings import (
+    C_NORMALISED,
+    C_SHAPE_ERROR_SHARE,
+    C_STIFFNESS_BOUND,
+    C_STIFFNESS_VAR,
+    EstimatorSettings,
+    pack_settings,
+)
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import (
     DISCARDS_LEARNT,
@@ -27,6 +34,7 @@ from mu_can.estimator.status import (
     informed,
 )
 from mu_can.estimator.step import estimate_step
+from mu_can.estimator.stiffness import K_SCALES, initial_stiffness, stiffness_buffer_size
 from mu_can.estimator.vehicle_speed import V_SPEED, initial_speed_state
 from mu_can.filters import (
     CubatureKalmanFilter,
@@ -34,9 +42,18 @@ from mu_can.filters import (
     UnscentedKalmanFilter,
     compiled,
 )
-from mu_can.vehicle.kernels import U_SIZE, U_VY, mu_sensitivity, vertical_loads
+from mu_can.vehicle.kernels import (
+    S_SIZE,
+    U_SIZE,
+    U_VY,
+    mu_sensitivity_scaled,
+    vertical_loads,
+)
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_parameters
 
+STIFFNESS_BOUND_SIGMA = 2.5
+"""Bound of each learnt log-stiffness factor in prior sigmas: beyond it, the data speak of
+some force the model lacks (drag, a slipping speed reference), not of the tyre."""
 _NO_UPDATE = int(NO_UPDATE)
 _LOW_SPEED = int(Status.LOW_SPEED)
 _DISCARDS_LEARNT = int(DISCARDS_LEARNT)
@@ -100,7 +117,19 @@ class MuEstimator:
         self.rate_hz = rate_hz
         self._p = pack_parameters(vehicle, tyre)
         self._c = pack_settings(settings, rate_hz, vehicle.driven_axle)
+        # the configured stiffnesses are a prior: a factor on each, per axle, is learnt beside
+        # the filter (:mod:`~mu_can.estimator.stiffness`), within 2.5 sigma of the prior
+        stiffness_log_std = math.log1p(tyre.stiffness_prior_std)
+        self._c[C_STIFFNESS_VAR] = stiffness_log_std**2
+        self._c[C_STIFFNESS_BOUND] = STIFFNESS_BOUND_SIGMA * stiffness_log_std
+        self._c[C_SHAPE_ERROR_SHARE] = tyre.shape_error_prior
         n = settings.n_states
+        self._stiffness = np.zeros(stiffness_buffer_size(n))
+        initial_stiffness(self._c, self._stiffness)
+        self.stiffness_factors: NDArray[np.float64] = self._stiffness[K_SCALES : K_SCALES + S_SIZE]
+        """The learnt factors on the configured stiffnesses per load (slots
+        :data:`~mu_can.vehicle.kernels.S_LONGITUDINAL` front, rear, then
+        :data:`~mu_can.vehicle.kernels.S_CORNERING`), a view into the step's buffer."""
         self._vy_index = settings.vy_index
         self._bias_index = settings.bias_index
 
@@ -165,7 +194,7 @@ class MuEstimator:
             self._jacobian, self.std, self._nis_mean, self._x0, self._p0,
             self._excitation_reference, self._floor_state, self._load_weights,
             self._axle_weights, self._floor_rows, self._floors, self._floor_dual, self.levels,
-            *self.filter.kernel_state,
+            *self.filter.kernel_state, self._stiffness,
         )
         # what discard_learnt restores, in place: the step's own restart, without allocating
         state = dict(zip(compiled.KERNEL_STATE_FIELDS, self.filter.kernel_state, strict=True))
@@ -243,8 +272,8 @@ class MuEstimator:
         x = self._x_eval
         x[:] = self.filter.x
         x[:4] = mu
-        mu_sensitivity(x, self._p, self._u, self._c[C_NORMALISED] != 0.0, self._vy_index,
-                       jacobian_out)
+        mu_sensitivity_scaled(x, self._p, self._u, self._c[C_NORMALISED] != 0.0,
+                              self._vy_index, jacobian_out, self.stiffness_factors)
 
     def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
         """Advance the estimate to time ``t_ns`` with the inputs of this step.
@@ -290,7 +319,8 @@ class MuEstimator:
         learnt yaw-rate and a_x offsets, the v_x observer; RELEARNING until a wheel is
         excited again.
 
-        For inputs that may have been false (an E2E integrity event, implausible sensors):
+        The learnt stiffness factors go back to the configured stiffnesses too. For inputs
+        that may have been false (an E2E integrity event, implausible sensors):
         a biased yaw rate drives the mu states to a bound with a small std, forged frames
         anything at all, and the offsets and v_x take up the same error. Kept: the input
         window and the plausibility check's running means, which judge the inputs to come.
@@ -304,6 +334,7 @@ class MuEstimator:
         for slot in (W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, W_AX_OFFSET, W_AX_OFFSET_SAMPLES):
             self._window[slot] = 0.0
         self._speed[:] = self._speed0
+        initial_stiffness(self._c, self._stiffness)
         self.std[:] = self._std0
         self.levels[:L_MU_IN_USE] = self._levels0[:L_MU_IN_USE]
         self._relearning = True

@@ -45,7 +45,11 @@ C_RADIUS_VAR = 27  # prior variance of each wheel's rolling-radius factor, 0: no
 C_SPEED_SCALE_VAR = 28  # prior variance of the speed signal's scale
 C_CALIBRATION_MEASUREMENT_VAR = 29  # variance of one qualifying step's ratio, per prior variance
 C_CALIBRATION_PROCESS_VAR = 30  # variance growth per qualifying step, per prior variance
-C_SIZE = 31
+C_STIFFNESS_VAR = 31  # prior variance of each log-stiffness factor, 0: stiffnesses as given
+C_STIFFNESS_RATE = 32  # variance growth of each factor per second
+C_STIFFNESS_BOUND = 33  # bound of each log factor
+C_SHAPE_ERROR_SHARE = 34  # the force shape's one-sigma error, per mu
+C_SIZE = 35
 
 _DRIVEN_AXLE_CODE = {"front": 0.0, "rear": 1.0, "all": 2.0}
 
@@ -125,6 +129,11 @@ class EstimatorSettings:
     wheel_calibration_time_s: float = 20.0
     """Qualifying running after which a learnt factor's std is a tenth of its prior's, and
     the time constant over which it follows a slow change after that [s]."""
+    stiffness_rate_per_s: float = 1e-4
+    """Variance growth of each axle's learnt log longitudinal-stiffness factor [1/s], up to
+    its prior's, where the tyre's prior has a stiffness std
+    (:class:`~mu_can.vehicle.parameters.TyreParameters`, :mod:`~mu_can.estimator.stiffness`):
+    tyre temperature and wear move the stiffness, and on snow it falls with the friction."""
     max_gap_s: float = 0.5
     """A step gap longer than this restarts the input window (status WARMING_UP)."""
     excitation_std: float = 0.05
@@ -236,6 +245,10 @@ def pack_settings(
     c[C_DIVERGENCE_GAIN] = min(1.0, 1.0 / (settings.divergence_window_s * rate_hz))
     c[C_DIVERGENCE_NIS_LIMIT] = settings.divergence_nis_limit
     c[C_BRAKING_REFERENCE_SHARE] = settings.braking_reference_share
+    # the tyre's stiffness prior and shape error: the estimator sets them, from its tyre
+    c[C_STIFFNESS_VAR] = 0.0
+    c[C_STIFFNESS_RATE] = settings.stiffness_rate_per_s
+    c[C_SHAPE_ERROR_SHARE] = 0.0
     # The factors are scalar Kalman filters: a qualifying step's ratio has the variance that
     # brings the prior's down to a hundredth in wheel_calibration_time_s (one tenth of the
     # std), and the process noise lets it drift by that tenth over the same time.

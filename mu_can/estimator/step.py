@@ -4,7 +4,7 @@ Each compiled call from Python costs about 60 ns an array argument, and a step c
 kernels; run as one, the step costs a quarter less. The kernels are those the parts use on their
 own (:func:`~mu_can.estimator.conditioning.condition_step`, the filter's
 :func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`,
-:func:`~mu_can.vehicle.kernels.measure_points`,
+:func:`~mu_can.vehicle.kernels.measure_points_scaled`,
 :func:`~mu_can.estimator.excitation.assess_update`), then the floor held and the levels
 written (:mod:`~mu_can.estimator.floor`, :mod:`~mu_can.estimator.levels`), called in the
 same order on the same buffers, so the result is theirs bit for bit. A filter that fails or
@@ -32,12 +32,14 @@ from mu_can.estimator.settings import (
     C_NORMALISED,
     C_VY_INDEX,
 )
+from mu_can.estimator.shape_error import hold_shape_floor
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
+from mu_can.estimator.stiffness import K_SCALES, add_stiffness_uncertainty, learn_stiffness
 from mu_can.estimator.vehicle_speed import V_VARIANCE
 from mu_can.filters import compiled
 from mu_can.filters._kernels import ROW_WHITENED, SLICE_PYY_FACTOR
 from mu_can.filters.linalg import solve_lower_inplace
-from mu_can.vehicle.kernels import measure_points
+from mu_can.vehicle.kernels import S_SIZE, measure_points_scaled
 
 _NO_UPDATE = int(NO_UPDATE)
 _NOT_EXCITED_ANY = int(NOT_EXCITED_ANY)
@@ -135,6 +137,7 @@ def estimate_step(
     weights: NDArray[np.float64],
     jacobian: NDArray[np.float64],
     square: NDArray[np.float64],
+    stiffness: NDArray[np.float64],
 ) -> tuple[int, float, float, int, int]:
     """Advance the estimate to ``t_s`` [s]; returns ``(flags, nis, log_likelihood, predicted,
     updated)``.
@@ -143,7 +146,8 @@ def estimate_step(
     reference (:func:`~mu_can.estimator.excitation.assess_update`), the floor
     (:func:`~mu_can.estimator.floor.mu_in_use`, :func:`~mu_can.estimator.floor.hold_above_floor`)
     and the levels (:func:`~mu_can.estimator.levels.write_levels`), which every step writes
-    into ``levels``; those after them are the filter's ``kernel_state``. ``flags`` are
+    into ``levels``; those after them are the filter's ``kernel_state``, then the learnt
+    stiffness factors' buffer (:mod:`~mu_can.estimator.stiffness`). ``flags`` are
     the step's status bits; ``nis`` and ``log_likelihood`` (:func:`known_speed_log_likelihood`)
     those of the measurement update, NaN without one;
     ``predicted`` and ``updated`` the statuses of the filter's time and measurement update,
@@ -170,7 +174,9 @@ def estimate_step(
     normalised = c[C_NORMALISED] != 0.0
     vy_index = int(c[C_VY_INDEX])
     bias_index = int(c[C_BIAS_INDEX])
-    measure_points(points, p, u, normalised, vy_index, y)
+    add_stiffness_uncertainty(c, stiffness, x, p, u, r_cov)
+    measure_points_scaled(points, p, u, normalised, vy_index, y,
+                          stiffness[K_SCALES : K_SCALES + S_SIZE])
     if bias_index >= 0:
         add_accel_bias(points, bias_index, y)
     nis, updated = compiled.update(kind, point_parameter, x, covariance, points, y, z, r_cov,
@@ -181,6 +187,7 @@ def estimate_step(
         log_likelihood = known_speed_log_likelihood(nis, vectors, matrices, speed_z[0],
                                                     speed[V_VARIANCE], speed_z[1])
         nis_mean[0] += (nis - nis_mean[0]) * c[C_DIVERGENCE_GAIN]
+        learn_stiffness(c, stiffness, x, p, u, z)
     if updated < 0 or nis_mean[0] > c[C_DIVERGENCE_NIS_LIMIT]:
         # an estimate that cannot be trusted restarts from the prior, and says so; the prior
         # was checked positive definite at construction, so its redraw cannot fail
@@ -189,7 +196,9 @@ def estimate_step(
         compiled.redraw(kind, point_parameter, x, covariance, factor, points)
         nis_mean[0] = 0.0
         flags |= _FILTER_RESET
-    if hold_above_floor(floor, x, covariance, bounds, floor_rows, floors, floor_dual):
+    # the shape's floor first: the physics floor's projection must see the wider covariance
+    shape_held = hold_shape_floor(c, x, covariance, excitation_reference)
+    if hold_above_floor(floor, x, covariance, bounds, floor_rows, floors, floor_dual) or shape_held:
         compiled.redraw(kind, point_parameter, x, covariance, factor, points)
     flags |= assess_update(x, covariance, at_bound, p, u, c, r_cov, x_eval, mu_jacobian, std,
                            excitation_reference)

@@ -24,6 +24,14 @@ FL, FR, RL, RR = range(4)
 
 DrivenAxle = Literal["front", "rear", "all"]
 
+SPEC_SHEET_STIFFNESS_STD = 0.35
+"""Relative one-sigma of stiffnesses per load not measured on this tyre [1]: across
+published tyres they spread by about +-35 % around the generic 20 and 18."""
+
+DUGOFF_SHAPE_ERROR_SHARE = 0.1
+"""One-sigma error of mu read through Dugoff's curve from a tyre of another shape, per mu
+[1]: on the bench's Magic Formula tyres near their limit it reads 8-25 % high."""
+
 # Slots of the packed parameter array.
 P_MASS = 0
 P_YAW_INERTIA = 1
@@ -115,6 +123,17 @@ class TyreParameters:
     free-rolling wheel's tyre carries -f_r F_z and so rolls slow by f_r / c_x. Taken as
     rolling freely it holds v_x low by that slip, which at the driven wheels reads as more
     drive force than they give: f_r g in a_x (0.12 m/s^2 at f_r = 0.012). 0: not modelled.
+
+    ``stiffness_std`` is the relative one-sigma of both stiffnesses per load [1]: the
+    configured ones are a prior, and the estimator learns a factor on each per axle
+    (longitudinal and cornering, front and rear) and carries what it does not know of them
+    into its std. ``None`` takes :data:`SPEC_SHEET_STIFFNESS_STD` for Dugoff's curve (a
+    spec-sheet guess, or no tyre data at all) and 0 with rig curves (the rig measured the
+    stiffness with the shape); 0 holds the stiffnesses as configured.
+
+    ``shape_error_share`` is the one-sigma error of the force shape, as a share of mu [1]:
+    a floor under the estimate's std (:mod:`~mu_can.estimator.shape_error`). ``None`` takes
+    :data:`DUGOFF_SHAPE_ERROR_SHARE` for Dugoff's curve and 0 with rig curves.
     """
 
     longitudinal_stiffness_per_load: float = 20.0
@@ -125,10 +144,14 @@ class TyreParameters:
     longitudinal_load_sensitivity: float = 0.0
     cornering_load_sensitivity: float = 0.0
     rolling_resistance_coefficient: float = 0.0
+    stiffness_std: float | None = None
+    shape_error_share: float | None = None
 
     def __post_init__(self) -> None:
         for name, limit in (limits.TYRE | limits.TYRE_OPTIONAL).items():
-            limit.check(name, getattr(self, name))
+            value = getattr(self, name)
+            if value is not None or name not in ("stiffness_std", "shape_error_share"):
+                limit.check(name, value)
         if (self.longitudinal_curve is None) != (self.lateral_curve is None):
             raise ValueError("give both longitudinal_curve and lateral_curve, or neither")
         for name in ("longitudinal_curve", "lateral_curve"):
@@ -141,6 +164,20 @@ class TyreParameters:
     def has_curves(self) -> bool:
         """True when the force shape is tabulated rather than Dugoff's."""
         return self.lateral_curve is not None
+
+    @property
+    def stiffness_prior_std(self) -> float:
+        """The relative one-sigma of the stiffnesses in use [1] (``stiffness_std``)."""
+        if self.stiffness_std is not None:
+            return self.stiffness_std
+        return 0.0 if self.has_curves else SPEC_SHEET_STIFFNESS_STD
+
+    @property
+    def shape_error_prior(self) -> float:
+        """The force shape's one-sigma error in use, per mu [1] (``shape_error_share``)."""
+        if self.shape_error_share is not None:
+            return self.shape_error_share
+        return 0.0 if self.has_curves else DUGOFF_SHAPE_ERROR_SHARE
 
 
 def pack_parameters(vehicle: VehicleParameters, tyre: TyreParameters) -> NDArray[np.float64]:

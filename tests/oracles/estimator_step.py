@@ -20,6 +20,7 @@ from mu_can.estimator.excitation import assess_update
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
+from mu_can.estimator.shape_error import hold_shape_floor
 from mu_can.estimator.status import (
     DISCARDS_LEARNT,
     NO_UPDATE,
@@ -27,8 +28,9 @@ from mu_can.estimator.status import (
     Status,
     informed,
 )
+from mu_can.estimator.stiffness import add_stiffness_uncertainty, learn_stiffness
 from mu_can.estimator.vehicle_speed import V_VARIANCE
-from mu_can.vehicle.kernels import measure_points
+from mu_can.vehicle.kernels import measure_points_scaled
 
 
 def known_speed_log_likelihood(innovation: NDArray[np.float64], covariance: NDArray[np.float64],
@@ -74,7 +76,9 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             e._reset_lateral_velocity()
     else:
         normalised = e.settings.model == "normalised"
-        measure_points(f.points, e._p, e._u, normalised, e._vy_index, e._y)
+        add_stiffness_uncertainty(e._c, e._stiffness, f.x, e._p, e._u, f.R)
+        measure_points_scaled(f.points, e._p, e._u, normalised, e._vy_index, e._y,
+                              e.stiffness_factors)
         if e._bias_index >= 0:
             add_accel_bias(f.points, e._bias_index, e._y)
         try:
@@ -82,6 +86,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             e.innovation_log_likelihood = known_speed_log_likelihood(
                 f.innovation, f.innovation_covariance, e._speed_z[0], e._speed[V_VARIANCE])
             e._nis_mean[0] += (f.nis - e._nis_mean[0]) * e._c[C_DIVERGENCE_GAIN]
+            learn_stiffness(e._c, e._stiffness, f.x, e._p, e._u, e._z)
             diverged = e._nis_mean[0] > e._c[C_DIVERGENCE_NIS_LIMIT]
         except (np.linalg.LinAlgError, ValueError):
             e.innovation_log_likelihood = math.nan
@@ -91,6 +96,9 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             f.x = e._x0
             e._nis_mean[0] = 0.0
             flags |= Status.FILTER_RESET
+        covariance = f.P.copy()
+        if hold_shape_floor(e._c, f.x, covariance, e._excitation_reference):
+            f.P = covariance
         hold_floor(e, floor)
         flags |= assess_update(
             f.x, f.P, f.at_bound, e._p, e._u, e._c, f.R, e._x_eval, e._jacobian, e.std,
