@@ -90,7 +90,12 @@ def describe(config: Config) -> str:
         "tyre: " + ("tabulated force curves" if config.tyre.has_curves else "Dugoff's curve")
         + f", load sensitivity {config.tyre.longitudinal_load_sensitivity:g} / "
         f"{config.tyre.cornering_load_sensitivity:g}, rolling resistance "
-        f"{config.tyre.rolling_resistance_coefficient:g}; roll share front "
+        f"{config.tyre.rolling_resistance_coefficient:g}; stiffness prior "
+        f"{config.tyre.longitudinal_stiffness_per_load:g} / "
+        f"{config.tyre.cornering_stiffness_per_load:g} per load "
+        + (f"+-{config.tyre.stiffness_prior_std:.0%}, learnt per axle"
+           if config.tyre.stiffness_prior_std > 0 else "as configured")
+        + f"; roll share front "
         f"{v.front_roll_share:.2f}, drag area {v.drag_area_m2:g} m^2",
         f"e2e checks: crc {'on' if config.e2e.check_crc else 'off'}, counter "
         f"{'on' if config.e2e.check_counter else 'off'} "

@@ -16,6 +16,7 @@ from mu_can.config.model import Config, default_config_path
 from mu_can.decoding.database import load_database
 from mu_can.decoding.e2e import E2ESettings
 from mu_can.decoding.errors import DbcError
+from mu_can.vehicle.parameters import TyreParameters
 
 
 def load_config(path: str | os.PathLike[str] | None = None) -> Config:
@@ -53,7 +54,8 @@ def load_config(path: str | os.PathLike[str] | None = None) -> Config:
         top.get("rate_hz", schema.DEFAULT_RATE_HZ), "rate_hz", schema.RATE_HZ, problems
     )
     vehicle = sections.vehicle(top["vehicle"], problems) if "vehicle" in top else None
-    tyre = sections.tyre(top["tyre"], problems) if "tyre" in top else None
+    # no tyre data is what a spec sheet gives: the generic stiffnesses, as a wide prior
+    tyre = sections.tyre(top["tyre"], problems) if "tyre" in top else TyreParameters()
     estimator = sections.estimator(top.get("filter"), problems, rate_hz=rate_hz)
     e2e = sections.e2e(top.get("e2e"), problems)
     output = sections.output(top.get("output"), problems)

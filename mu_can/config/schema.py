@@ -21,7 +21,7 @@ from mu_can.estimator.settings import FilterMethod, TyreModelForm
 from mu_can.vehicle.parameters import DrivenAxle
 
 TOP_KEYS = ("dbc", "bus", "rate_hz", "vehicle", "tyre", "signals", "filter", "e2e", "output")
-REQUIRED_TOP_KEYS = ("dbc", "vehicle", "tyre", "signals")
+REQUIRED_TOP_KEYS = ("dbc", "vehicle", "signals")
 """The sections every configuration must write; the others have defaults throughout."""
 
 RATE_HZ = limits.RATE_HZ
@@ -39,11 +39,13 @@ WHEELBASE_M = limits.WHEELBASE_M
 YAW_INERTIA_INDEX = limits.YAW_INERTIA_INDEX
 
 TYRE = limits.TYRE
-"""Numeric ``tyre:`` keys (C_x / F_z, C_y / F_z); both are required."""
+"""Numeric ``tyre:`` keys (C_x / F_z, C_y / F_z); both are required in a ``tyre:`` section.
+Without the section the generic ones hold, as a prior with ``stiffness_std``'s default."""
 
 TYRE_OPTIONAL = limits.TYRE_OPTIONAL
 """Optional numeric ``tyre:`` keys: the load at which the stiffnesses hold, how they fall
-with load (default 0: C = c F_z, as the paper), and the rolling resistance f_r (default 0)."""
+with load (default 0: C = c F_z, as the paper), the rolling resistance f_r (default 0), and
+``stiffness_std``, the relative one-sigma of the stiffnesses as a prior."""
 
 TYRE_CURVES = ("longitudinal_curve", "lateral_curve")
 """Optional ``tyre:`` keys, both or neither: tabulated force shapes instead of Dugoff's."""

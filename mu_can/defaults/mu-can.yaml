@@ -26,7 +26,8 @@ vehicle:                           # all keys required but the two marked option
                                    # transfer (default b / l, eq. 5's static split)
   drag_area_m2: 0.65               # optional, 0..3: C_d A, the aerodynamic drag in the
                                    # a_x row (default 0, as eq. 1)
-tyre:                              # the two stiffnesses required, the rest optional
+tyre:                              # optional: without it the generic 20 / 18 as priors;
+                                   # with it, the two stiffnesses required, the rest optional
   longitudinal_stiffness_per_load: 20.0   # C_x / F_z  (1 per unit slip), 2..100
   cornering_stiffness_per_load: 18.0      # C_y / F_z  (1 per rad), 2..60
   nominal_load_n: 4045                    # 1000..12000 N: where the stiffnesses hold
@@ -34,6 +35,10 @@ tyre:                              # the two stiffnesses required, the rest opti
   cornering_load_sensitivity: 0.2         # dfz = (F_z - nominal) / nominal (default 0)
   rolling_resistance_coefficient: 0.012   # 0..0.05: f_r, a free wheel's drag per load; its
                                           # slip is taken off the wheels' v_x (default 0)
+  # stiffness_std: 0.35   # 0..1: the stiffnesses' relative std as a prior, learnt per axle
+                          # (default 0.35 for Dugoff's curve, 0 with the curves below)
+  # shape_error_share: 0.1  # 0..0.5: the force shape's error per mu, a floor under the std
+                          # (default 0.1 for Dugoff's curve, 0 with the curves below)
   # Force shape over the normalised slip demand d = c slip / mu (the linear force over the
   # peak): [d, F / (mu F_z)] pairs from a pure-slip rig sweep at the nominal load, peak 1.
   # Give both curves or neither; without them the shape is Dugoff's (eqs. 2-3). These are
@@ -108,6 +113,7 @@ filter:                            # the estimator's tuning; every other key as 
 #                                      # wheels' mean, learnt rolling freely; 0: not learnt
 #   speed_signal_scale_std: 0.03       # prior std of the speed signal's scale, likewise
 #   wheel_calibration_time_s: 20.0     # free rolling that brings those std to a tenth
+#   stiffness_rate_per_s: 0.0001       # drift of a learnt longitudinal stiffness [1/s]
 #   max_gap_s: 0.5                     # a longer step gap restarts the input window;
 #                                      # at least 2 loop periods
 #   excitation_std: 0.05               # a wheel is excited when its information would bring
