@@ -18,7 +18,8 @@ from tests.oracles.estimator_step import reference_step
 from tests.own_model_drive import drive, sine_steer
 
 VEHICLE = VehicleParameters()
-TYRE = TyreParameters()
+# the own model's tyre is the filter's, stiffness and shape exactly
+TYRE = TyreParameters(stiffness_std=0.0, shape_error_share=0.0)
 # The own-model drives are noise-free and exactly the filter's model, so R is set at sensor
 # level; the defaults also carry the tyre-model error of a real (or Magic Formula) tyre. Q is
 # the faster random walk of the first tuning: the EKF, whose Jacobian vanishes wherever the
@@ -180,7 +181,8 @@ def vx_error_rolling_freely(rolling_resistance: float, model: TyreModelForm = "e
     """v_x - truth [m/s] after 2 s at 15 m/s, the rear (free) wheels rolling slow by the
     slip of a rolling resistance f_r = 0.012 at ``stiffness_per_load``, as a tyre carrying
     -f_r F_z does. The estimate starts, and stays, at the true mu 0.9."""
-    tyre = TyreParameters(rolling_resistance_coefficient=rolling_resistance)
+    tyre = TyreParameters(rolling_resistance_coefficient=rolling_resistance,
+                          stiffness_std=0.0, shape_error_share=0.0)
     # the radii are nominal: the drive's front wheels roll without the drive slip the model
     # gives them, which a calibration would take for a radius
     estimator = MuEstimator(VEHICLE, tyre, EstimatorSettings(model=model, mu_initial=0.9,

@@ -24,7 +24,8 @@ from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 from tests.own_model_drive import drive, sine_steer
 
 VEHICLE = VehicleParameters()
-TYRE = TyreParameters()
+# the own model's tyre, stiffness and shape exactly (as in test_estimator)
+TYRE = TyreParameters(stiffness_std=0.0, shape_error_share=0.0)
 # noise-free own-model drives: R at sensor level (as in test_estimator)
 # nominal radii and no straight running: no calibration (as in test_estimator)
 OWN_MODEL = {"model": "auto", "accel_noise_mps2": 0.3,
