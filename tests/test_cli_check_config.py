@@ -118,7 +118,7 @@ ERROR_CASES: dict[str, tuple[Edit, str, str]] = {
         "vehicle.mass",
         "unknown key (did you mean 'mass_kg'?)",
     ),
-    "section missing": (lambda d: d.pop("tyre"), "tyre", "is required"),
+    "section missing": (lambda d: d.pop("vehicle"), "vehicle", "is required"),
     "bus not a mapping": (lambda d: d.update(bus="can0"), "bus", "must be a mapping"),
     "dbc missing": (lambda d: d.update(dbc="nowhere.dbc"), "dbc", "nowhere.dbc: no such file"),
     "no such signal": (
@@ -316,7 +316,8 @@ def test_default_config_prints_what_is_decoded_and_sent(
     out = capsys.readouterr().out
     assert "ekf filter, exact and normalised tyre models weighed by the data (auto), 100 Hz" in out
     assert ("tyre: tabulated force curves, load sensitivity 0.05 / 0.2, rolling resistance "
-            "0.012; roll share front 0.60, drag area 0.65 m^2") in out
+            "0.012; stiffness prior 20 / 18 per load as configured; roll share front 0.60, "
+            "drag area 0.65 m^2") in out
     decoded, sent = out.split("decoded:")[1].split("sent:")
     for row in (
         (
