@@ -59,7 +59,7 @@ ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
          _F2, _F1, _F1, _F1, _F2,
          _F1, _F1, _F1, _F2, _F2, _F1, _F1, _F1,
          "int64", "float64", _F1, _F2, _F2, _F2, _F1, _F2, _B1, _F2, _F2, _F2, _F3, _F2, _F2,
-         _F2, _F2, _F3),
+         _F2, _F2, _F3, _F2),
     ),
     # the estimator's construction: the static load split and the prior's levels
     "mu_can.vehicle.kernels.vertical_loads": (

@@ -14,9 +14,19 @@ from mu_can.estimator.settings import (
     C_NORMALISED,
     C_RATE_HZ,
     C_VY_INDEX,
+    C_WHEEL_SPEED_VAR,
 )
 from mu_can.estimator.status import Status
-from mu_can.vehicle.kernels import mu_sensitivity
+from mu_can.estimator.wheel_calibration import slip_variance
+from mu_can.vehicle.kernels import (
+    U_ROAD_WHEEL_ANGLE,
+    U_VX,
+    U_VY,
+    U_WHEEL_SPEED,
+    U_YAW_RATE,
+    free_rolling_speed,
+    mu_sensitivity,
+)
 
 _NOT_EXCITED = (
     int(Status.NOT_EXCITED_FL),
@@ -25,6 +35,12 @@ _NOT_EXCITED = (
     int(Status.NOT_EXCITED_RR),
 )
 _AT_BOUND = int(Status.AT_BOUND)
+# A slip ratio within this many sigma of free rolling is taken as no evidence of a force.
+_SLIP_SIGMA = 2.0
+# The update gate's information floor, as a share of the excitation's: evidence that would
+# take a hundred times as long to bring the std to ``excitation_std`` still informs (it adds
+# up over a drive), none at all does not.
+_GATE_SHARE = 0.01
 
 REFERENCE_DECAY_PER_S = 0.1
 """How fast the mu at which excitation is judged may fall [1/s, per second of updates]: from
@@ -92,3 +108,61 @@ def assess_update(
             flags |= _AT_BOUND
     mu_sensitivity(x_eval, p, u, c[C_NORMALISED] != 0.0, int(c[C_VY_INDEX]), jacobian)
     return flags | not_excited_flags(jacobian, r_cov, c[C_INFORMATION_MIN])
+
+
+
+@numba.njit(cache=True, nogil=True)
+def gate_unexcited(
+    x: NDArray[np.float64],
+    points: NDArray[np.float64],
+    p: NDArray[np.float64],
+    u: NDArray[np.float64],
+    c: NDArray[np.float64],
+    r_cov: NDArray[np.float64],
+    calibration: NDArray[np.float64],
+    speed_variance: float,
+    x_eval: NDArray[np.float64],
+    jacobian: NDArray[np.float64],
+    gated: NDArray[np.float64],
+) -> int:
+    """Before an update: copy ``points`` into ``gated`` (same shape), each wheel that the
+    step cannot inform holding its mean mu at every point; returns those wheels' bits
+    (NOT_EXCITED_*).
+
+    A wheel's information is judged at the predicted mean ``x`` with each slip ratio taken
+    as close to free rolling as its uncertainty allows: two sigma of what the wheel's
+    radius factor (``calibration``, :mod:`~mu_can.estimator.wheel_calibration`), its
+    reading's noise and v_x (``speed_variance`` [m^2/s^2]) leave of it. Otherwise a slip
+    residue of that size (a radius not yet learnt, a reference a tenth of a percent off)
+    reads as a force the accelerometers do not see, which only a mu low enough to saturate
+    the tyre explains; step by step the estimate walks there, where the same residue keeps
+    it. The model evaluated at ``gated`` does not depend on a gated wheel's mu: the update
+    moves it only through its correlation with what the step observes. A tyre that the
+    slips' worst case still leaves informed keeps its evidence: a wheel locking on ice, a
+    slip angle at the limit.
+    """
+    vx = u[U_VX]
+    vy_index = int(c[C_VY_INDEX])
+    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
+    for i in range(x.shape[0]):
+        x_eval[i] = x[i]
+    readings = (u[U_WHEEL_SPEED], u[U_WHEEL_SPEED + 1], u[U_WHEEL_SPEED + 2],
+                u[U_WHEEL_SPEED + 3])
+    for w in range(4):
+        rolling = free_rolling_speed(p, w, vx, vy, u[U_YAW_RATE], u[U_ROAD_WHEEL_ANGLE])
+        variance = (slip_variance(c, calibration, w)
+                    + (c[C_WHEEL_SPEED_VAR] + speed_variance) / (rolling * rolling))
+        margin = _SLIP_SIGMA * math.sqrt(variance) * rolling
+        excess = readings[w] - rolling
+        u[U_WHEEL_SPEED + w] = rolling + math.copysign(max(abs(excess) - margin, 0.0), excess)
+    mu_sensitivity(x_eval, p, u, c[C_NORMALISED] != 0.0, vy_index, jacobian)
+    for w in range(4):
+        u[U_WHEEL_SPEED + w] = readings[w]
+    flags = not_excited_flags(jacobian, r_cov, _GATE_SHARE * c[C_INFORMATION_MIN])
+    for k in range(points.shape[0]):
+        for i in range(points.shape[1]):
+            gated[k, i] = points[k, i]
+        for w in range(4):
+            if flags & _NOT_EXCITED[w]:
+                gated[k, w] = x[w]
+    return flags

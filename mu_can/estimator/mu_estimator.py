@@ -134,6 +134,8 @@ class MuEstimator:
         self._x0 = x0
         self.filter = self._make_filter(x0, self._p0, lower, upper, p0_diag)
         self._y = np.zeros((self.filter.n_points, 3))
+        # the filter's points with the wheels not excited at their reference held there
+        self._gated_points = np.zeros_like(self.filter.points)
 
         self.mu: NDArray[np.float64] = self.filter.x[:4]
         self.std = np.sqrt(p0_diag[:4])
@@ -165,7 +167,7 @@ class MuEstimator:
             self._jacobian, self.std, self._nis_mean, self._x0, self._p0,
             self._excitation_reference, self._floor_state, self._load_weights,
             self._axle_weights, self._floor_rows, self._floors, self._floor_dual, self.levels,
-            *self.filter.kernel_state,
+            *self.filter.kernel_state, self._gated_points,
         )
         # what discard_learnt restores, in place: the step's own restart, without allocating
         state = dict(zip(compiled.KERNEL_STATE_FIELDS, self.filter.kernel_state, strict=True))

@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.estimator.conditioning import add_accel_bias, condition_step
-from mu_can.estimator.excitation import assess_update
+from mu_can.estimator.conditioning import W_CALIBRATION, add_accel_bias, condition_step
+from mu_can.estimator.excitation import assess_update, gate_unexcited
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import (
@@ -135,6 +135,7 @@ def estimate_step(
     weights: NDArray[np.float64],
     jacobian: NDArray[np.float64],
     square: NDArray[np.float64],
+    gated_points: NDArray[np.float64],
 ) -> tuple[int, float, float, int, int]:
     """Advance the estimate to ``t_s`` [s]; returns ``(flags, nis, log_likelihood, predicted,
     updated)``.
@@ -143,7 +144,10 @@ def estimate_step(
     reference (:func:`~mu_can.estimator.excitation.assess_update`), the floor
     (:func:`~mu_can.estimator.floor.mu_in_use`, :func:`~mu_can.estimator.floor.hold_above_floor`)
     and the levels (:func:`~mu_can.estimator.levels.write_levels`), which every step writes
-    into ``levels``; those after them are the filter's ``kernel_state``. ``flags`` are
+    into ``levels``; those after them are the filter's ``kernel_state``, and
+    ``gated_points``, the shape of its points, the model is evaluated at
+    (:func:`~mu_can.estimator.excitation.gate_unexcited`: a wheel whose slips' worst case
+    leaves it uninformed learns nothing from the step's measurements). ``flags`` are
     the step's status bits; ``nis`` and ``log_likelihood`` (:func:`known_speed_log_likelihood`)
     those of the measurement update, NaN without one;
     ``predicted`` and ``updated`` the statuses of the filter's time and measurement update,
@@ -170,9 +174,11 @@ def estimate_step(
     normalised = c[C_NORMALISED] != 0.0
     vy_index = int(c[C_VY_INDEX])
     bias_index = int(c[C_BIAS_INDEX])
-    measure_points(points, p, u, normalised, vy_index, y)
+    gate_unexcited(x, points, p, u, c, r_cov, window[W_CALIBRATION:], speed[V_VARIANCE],
+                   x_eval, mu_jacobian, gated_points)
+    measure_points(gated_points, p, u, normalised, vy_index, y)
     if bias_index >= 0:
-        add_accel_bias(points, bias_index, y)
+        add_accel_bias(gated_points, bias_index, y)
     nis, updated = compiled.update(kind, point_parameter, x, covariance, points, y, z, r_cov,
                                    bounds, at_bound, vectors, matrices, pxy_t, gain_t, weights,
                                    jacobian, square, factor)

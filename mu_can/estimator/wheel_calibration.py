@@ -243,6 +243,21 @@ def _implied_speed(
 
 
 @numba.njit(cache=True, nogil=True)
+def slip_variance(c: NDArray[np.float64], k: NDArray[np.float64], wheel: int) -> float:
+    """The variance that wheel ``wheel``'s calibration leaves on its slip ratio [1].
+
+    Its factor's variance, plus the square of what it is still moving by (before a factor
+    far off gets there, the gap is the slip's error). A mismatched wheel's whole correction
+    counts as uncertain (at least its deviation squared): nothing is then learnt from the
+    slip of a wheel the calibration cannot vouch for.
+    """
+    variance = k[K_VARIANCE + wheel] + k[K_MOVING + wheel] ** 2
+    if _mismatched(c, k, wheel):
+        variance = max(variance, k[K_DEVIATION + wheel] ** 2, k[K_MOVING + wheel] ** 2)
+    return float(variance)
+
+
+@numba.njit(cache=True, nogil=True)
 def add_calibration_uncertainty(
     c: NDArray[np.float64],
     k: NDArray[np.float64],
@@ -258,16 +273,11 @@ def add_calibration_uncertainty(
     """Add the wheel factors' uncertainty to R: R += sum_w var_w J_w J_w^T, J_w = dz / d ln
     v_w at ``x``.
 
-    A factor's error is its wheel's slip error: its variance, plus the square of what it is
-    still moving by (before a factor far off gets there, the gap is the slip's error). A
-    mismatched wheel's whole correction counts as uncertain (var at least its deviation
-    squared): the update then learns nothing from the slip of a wheel the calibration
-    cannot vouch for. ``point`` (2, n) and ``z_work`` (2, 3) are scratch.
+    A factor's error is its wheel's slip error (:func:`slip_variance`). ``point`` (2, n)
+    and ``z_work`` (2, 3) are scratch.
     """
     for w in range(4):
-        variance = k[K_VARIANCE + w] + k[K_MOVING + w] ** 2
-        if _mismatched(c, k, w):
-            variance = max(variance, k[K_DEVIATION + w] ** 2, k[K_MOVING + w] ** 2)
+        variance = slip_variance(c, k, w)
         if variance == 0.0:
             continue
         for j in range(2):

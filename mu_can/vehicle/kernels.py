@@ -94,6 +94,23 @@ def vertical_loads(
 
 
 @_jit
+def free_rolling_speed(
+    p: NDArray[np.float64],
+    wheel: int,
+    vx_mps: float,
+    vy_mps: float,
+    yaw_rate_radps: float,
+    delta_rad: float,
+) -> float:
+    """The wheel speed omega R [m/s] at which :func:`wheel_slip` gives the wheel no slip
+    ratio: its centre's speed along its own heading."""
+    steer = delta_rad if wheel < 2 else 0.0
+    v_body_x = max(vx_mps - p[P_WHEEL_Y + wheel] * yaw_rate_radps, SPEED_FLOOR_MPS)
+    v_body_y = vy_mps + p[P_WHEEL_X + wheel] * yaw_rate_radps
+    return float(v_body_x * math.cos(steer) + v_body_y * math.sin(steer))
+
+
+@_jit
 def wheel_slip(
     p: NDArray[np.float64],
     wheel: int,

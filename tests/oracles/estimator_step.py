@@ -15,8 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.estimator import MuEstimator
-from mu_can.estimator.conditioning import add_accel_bias, condition_step
-from mu_can.estimator.excitation import assess_update
+from mu_can.estimator.conditioning import W_CALIBRATION, add_accel_bias, condition_step
+from mu_can.estimator.excitation import assess_update, gate_unexcited
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
@@ -74,9 +74,12 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             e._reset_lateral_velocity()
     else:
         normalised = e.settings.model == "normalised"
-        measure_points(f.points, e._p, e._u, normalised, e._vy_index, e._y)
+        gated = np.empty_like(f.points)
+        gate_unexcited(f.x, f.points, e._p, e._u, e._c, f.R, e._window[W_CALIBRATION:],
+                       e._speed[V_VARIANCE], e._x_eval, e._jacobian, gated)
+        measure_points(gated, e._p, e._u, normalised, e._vy_index, e._y)
         if e._bias_index >= 0:
-            add_accel_bias(f.points, e._bias_index, e._y)
+            add_accel_bias(gated, e._bias_index, e._y)
         try:
             f.update(e._z, e._y)
             e.innovation_log_likelihood = known_speed_log_likelihood(
