@@ -35,7 +35,8 @@ _NOT_EXCITED = (
     int(Status.NOT_EXCITED_RR),
 )
 _AT_BOUND = int(Status.AT_BOUND)
-# A slip ratio within this many sigma of free rolling is taken as no evidence of a force.
+# A slip ratio within this many sigma of free rolling is taken as no evidence of a force; the
+# update's information is judged this many sigma below the estimate.
 _SLIP_SIGMA = 2.0
 # The update gate's information floor, as a share of the excitation's: evidence that would
 # take a hundred times as long to bring the std to ``excitation_std`` still informs (it adds
@@ -114,6 +115,8 @@ def assess_update(
 @numba.njit(cache=True, nogil=True)
 def gate_unexcited(
     x: NDArray[np.float64],
+    covariance: NDArray[np.float64],
+    bounds: NDArray[np.float64],
     points: NDArray[np.float64],
     p: NDArray[np.float64],
     u: NDArray[np.float64],
@@ -129,10 +132,12 @@ def gate_unexcited(
     step cannot inform holding its mean mu at every point; returns those wheels' bits
     (NOT_EXCITED_*).
 
-    A wheel's information is judged at the predicted mean ``x`` with each slip ratio taken
-    as close to free rolling as its uncertainty allows: two sigma of what the wheel's
-    radius factor (``calibration``, :mod:`~mu_can.estimator.wheel_calibration`), its
-    reading's noise and v_x (``speed_variance`` [m^2/s^2]) leave of it. Otherwise a slip
+    A wheel's information is judged two sigma below its predicted mean (``x``,
+    ``covariance``; no lower than its bound, ``bounds`` (2, n)), where the points of a
+    sigma-point filter reach and a tyre saturates soonest, with each slip ratio taken as
+    close to free rolling as its uncertainty allows: two sigma of what the wheel's radius
+    factor (``calibration``, :mod:`~mu_can.estimator.wheel_calibration`), its reading's
+    noise and v_x (``speed_variance`` [m^2/s^2]) leave of it. Otherwise a slip
     residue of that size (a radius not yet learnt, a reference a tenth of a percent off)
     reads as a force the accelerometers do not see, which only a mu low enough to saturate
     the tyre explains; step by step the estimate walks there, where the same residue keeps
@@ -146,6 +151,8 @@ def gate_unexcited(
     vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     for i in range(x.shape[0]):
         x_eval[i] = x[i]
+    for w in range(4):
+        x_eval[w] = max(x[w] - _SLIP_SIGMA * math.sqrt(covariance[w, w]), bounds[0, w])
     readings = (u[U_WHEEL_SPEED], u[U_WHEEL_SPEED + 1], u[U_WHEEL_SPEED + 2],
                 u[U_WHEEL_SPEED + 3])
     for w in range(4):

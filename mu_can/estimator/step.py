@@ -174,8 +174,8 @@ def estimate_step(
     normalised = c[C_NORMALISED] != 0.0
     vy_index = int(c[C_VY_INDEX])
     bias_index = int(c[C_BIAS_INDEX])
-    gate_unexcited(x, points, p, u, c, r_cov, window[W_CALIBRATION:], speed[V_VARIANCE],
-                   x_eval, mu_jacobian, gated_points)
+    gate_unexcited(x, covariance, bounds, points, p, u, c, r_cov, window[W_CALIBRATION:],
+                   speed[V_VARIANCE], x_eval, mu_jacobian, gated_points)
     measure_points(gated_points, p, u, normalised, vy_index, y)
     if bias_index >= 0:
         add_accel_bias(gated_points, bias_index, y)

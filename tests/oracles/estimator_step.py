@@ -75,8 +75,9 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
     else:
         normalised = e.settings.model == "normalised"
         gated = np.empty_like(f.points)
-        gate_unexcited(f.x, f.points, e._p, e._u, e._c, f.R, e._window[W_CALIBRATION:],
-                       e._speed[V_VARIANCE], e._x_eval, e._jacobian, gated)
+        gate_unexcited(f.x, f.P, np.stack([f.lower, f.upper]), f.points, e._p, e._u, e._c, f.R,
+                       e._window[W_CALIBRATION:], e._speed[V_VARIANCE], e._x_eval,
+                       e._jacobian, gated)
         measure_points(gated, e._p, e._u, normalised, e._vy_index, e._y)
         if e._bias_index >= 0:
             add_accel_bias(gated, e._bias_index, e._y)
