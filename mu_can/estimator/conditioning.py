@@ -105,11 +105,17 @@ _STRAIGHT_STEER_RAD = 0.004
 _STRAIGHT_AY_MPS2 = 0.3
 _STRAIGHT_YAW_RATE_RADPS = 0.01
 
-# Free rolling, where the wheel radii are learnt: straight, |a_x| within this [m/s^2] (the
-# drive slip it needs, 0.2 % at most, is modelled; its stiffness error is not) and faster
-# than this [m/s], where a wheel-speed count's quantisation is far below a radius error.
+# Free rolling, where the wheel radii are learnt: |a_x| within this [m/s^2] (the drive slip
+# it needs, 0.2 % at most, is modelled; its stiffness error is not), faster than this
+# [m/s], where a wheel-speed count's quantisation is far below a radius error, and straight
+# or in a turn of |a_y| up to this [m/s^2]. In a turn each wheel's speed is its own path's,
+# v_x - y r along its heading (the wheel-speed difference of an axle is track x yaw rate),
+# which the implied speeds invert; a sine steer that never runs straight still teaches the
+# left/right radii. Below 0.2 g the tyres' slip angles, the cornering drag the driven wheels
+# make up and the load transfer between their stiffnesses move no slip by 0.05 %.
 _FREE_ROLLING_AX_MPS2 = 0.3
 _CALIBRATION_MIN_SPEED_MPS = 8.0
+_CALIBRATION_AY_MPS2 = 2.0
 
 _YAW = int(Signal.YAW_RATE)
 _DELTA = int(Signal.ROAD_WHEEL_ANGLE)
@@ -262,8 +268,8 @@ def condition_step(
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
         return flags  # nor are the radii learnt from an input that may be false
-    if (straight and not flags & _BRIDGED and abs(ax) <= _FREE_ROLLING_AX_MPS2
-            and vx >= _CALIBRATION_MIN_SPEED_MPS):
+    if (abs(ay) <= _CALIBRATION_AY_MPS2 and not flags & _BRIDGED
+            and abs(ax) <= _FREE_ROLLING_AX_MPS2 and vx >= _CALIBRATION_MIN_SPEED_MPS):
         learn_calibration(c, p, calibration, centre, ax, yaw_rate, vy, vx, x, mu_std)
     u[U_VX] = vx
     u[U_VY] = vy

@@ -115,10 +115,11 @@ class EstimatorSettings:
     wheel_radius_std: float = 0.02
     """Prior one-sigma of each wheel's effective rolling radius over the four wheels' mean
     [1] (tyre wear, pressure, load); 0: not calibrated. The radii are learnt where the
-    wheels roll freely (straight, above 8 m/s, |a_x| below 0.3 m/s^2): a wheel 1 % small
-    reads as 1 % slip, a tyre force nobody applied. Until learnt, their uncertainty is the
-    slip's, and an unconverged calibration reads as uncertain, not as friction. A learnt
-    factor beyond two sigma is more than wear or pressure make (WHEEL_RADIUS_MISMATCH)."""
+    wheels roll freely (straight or below 0.2 g in turns, above 8 m/s, |a_x| below
+    0.3 m/s^2): a wheel 1 % small reads as 1 % slip, a tyre force nobody applied. Until
+    learnt, their uncertainty is the slip's, and an unconverged calibration reads as
+    uncertain, not as friction. A learnt factor beyond two sigma is more than wear or
+    pressure make (WHEEL_RADIUS_MISMATCH)."""
     speed_signal_scale_std: float = 0.03
     """Prior one-sigma of the speed signal's scale over the wheels' [1] (speedometers read
     a few percent high), learnt likewise; beyond two sigma: SPEED_SIGNAL_MISMATCH."""

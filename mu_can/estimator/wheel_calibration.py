@@ -3,9 +3,10 @@
 Tyre wear, pressure and load leave each wheel's effective rolling radius 1-2 % off the
 nominal, and a speed signal reads a few percent high; a free-rolling wheel 1 % small reads
 as 1 % slip, which at cruise is a stiffness-sized tyre force nobody applied. Where the
-wheels roll freely (straight, steady, unbraked: the conditioning judges it), each wheel's
-speed over the reference — the mean of the four wheels' implied v_x, each with the slip the
-model expects of it taken off — measures its scale factor (reading over truth), and the
+wheels roll freely (unbraked and steady, straight or turning below 0.2 g: the conditioning
+judges it), each wheel's speed over the reference — the mean of the four wheels' implied
+v_x, each with the slip the model expects of it taken off — measures its scale factor
+(reading over truth), and the
 speed signal's over the same reference measures its own. Each factor is a scalar Kalman
 filter in the calibration array (slots ``K_*``): its prior is 1 with the configured std, a
 qualifying step's ratio has a variance that takes ``wheel_calibration_time_s`` of such
