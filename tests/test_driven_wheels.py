@@ -12,9 +12,16 @@ import pytest
 import yaml
 
 from mu_can.cli.main import main
+from mu_can.config import load_config
+from mu_can.estimator.conditioning import W_CALIBRATION
 from mu_can.estimator.status import NOT_EXCITED_ANY
+from mu_can.estimator.wheel_calibration import K_DEVIATION, K_VARIANCE
 from mu_can.evaluation import read_estimate_table, read_truth_table
 from mu_can.evaluation.accuracy import TruthSeries, truth_at
+from mu_can.loop.pipeline import Pipeline
+from mu_can.loop.replay import Replayer
+from mu_can.simulation import simulate
+from mu_can.simulation.sensor_profile import SensorProfile
 from mu_can.simulation.vehicles import BENCH_VEHICLES, write_config
 
 LEVELS = ("front", "rear", "road")
@@ -59,6 +66,12 @@ def _drive(tmp_path: Path, vehicle: str, scenario: str, duration_s: float,
     return estimate.mu, estimate.std, estimate.status, aligned.mu, data[:, columns]
 
 
+class _NoTable:
+    def write(self, t_ns: int, mu: np.ndarray, std: np.ndarray, status: int,
+              levels: np.ndarray) -> None:
+        pass
+
+
 def _confidently_wrong(mu: np.ndarray, std: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return ((std < 0.05) & (np.abs(mu - truth) > 0.1)).any(axis=1)
 
@@ -83,3 +96,28 @@ def test_all_wheel_drive_on_the_issues_radii_and_speed_signal_is_never_confident
     assert not _confidently_wrong(mu, std, truth).any()
     if scenario == "cruise":
         assert np.all(mu + 2.0 * std >= 0.6)
+
+
+def test_the_radii_are_learnt_in_turns_and_converge_to_their_factors(tmp_path):
+    # the sine steer of paper_dry runs straight for its first seconds only; learnt there
+    # alone, each factor's std stayed at 0.6 % for the rest of the drive
+    radii = np.array([0.015, -0.01, 0.005, -0.02])
+    config = load_config(_config(tmp_path, "sedan"))
+    sim = simulate("paper_dry", 20.0,
+                   profile=SensorProfile(wheel_radius_error=tuple(radii)))
+    pipeline = Pipeline(config)
+    Replayer(pipeline, _NoTable()).feed(sim.frames)  # type: ignore[arg-type]
+    k = pipeline.estimator._window[W_CALIBRATION:]
+    learnt = 1.0 + k[K_DEVIATION:K_DEVIATION + 4]
+    std = np.sqrt(k[K_VARIANCE:K_VARIANCE + 4])
+    # a wheel on a radius (1 + e) reads 1 / (1 + e) of its speed; the factors are relative
+    # to the wheels' mean, whose own scale is not observable
+    truth = 1.0 / (1.0 + radii)
+    truth /= truth.mean()
+    learnt /= learnt.mean()
+    assert np.all(std < 0.005)
+    assert np.all(np.abs(learnt - truth) <= 2.0 * std), (learnt - truth, std)
+    # each axle's left/right split, the part turns teach, within 0.1 %
+    for left, right in ((0, 1), (2, 3)):
+        split = learnt[left] / learnt[right] - truth[left] / truth[right]
+        assert abs(split) < 1e-3, split
