@@ -121,3 +121,11 @@ def test_the_radii_are_learnt_in_turns_and_converge_to_their_factors(tmp_path):
     for left, right in ((0, 1), (2, 3)):
         split = learnt[left] / learnt[right] - truth[left] / truth[right]
         assert abs(split) < 1e-3, split
+
+
+def test_wheels_locking_on_ice_still_teach_the_low_mu(tmp_path):
+    # a wheel locked at 0.1 g is saturated whatever its mu: evidence the gate keeps
+    mu, std, _, truth, _ = _drive(tmp_path, "sedan", "ice_braking", 8.0)
+    fronts_low = np.all(mu[:, :2] + 2.0 * std[:, :2] < 0.6, axis=1)
+    assert fronts_low.any()
+    assert not _confidently_wrong(mu, std, truth).any()
