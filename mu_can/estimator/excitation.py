@@ -111,7 +111,6 @@ def assess_update(
     return flags | not_excited_flags(jacobian, r_cov, c[C_INFORMATION_MIN])
 
 
-
 @numba.njit(cache=True, nogil=True)
 def gate_unexcited(
     x: NDArray[np.float64],
@@ -143,8 +142,9 @@ def gate_unexcited(
     the tyre explains; step by step the estimate walks there, where the same residue keeps
     it. The model evaluated at ``gated`` does not depend on a gated wheel's mu: the update
     moves it only through its correlation with what the step observes. A tyre that the
-    slips' worst case still leaves informed keeps its evidence: a wheel locking on ice, a
-    slip angle at the limit.
+    slips' worst case still leaves informed, by a hundredth of the information that counts
+    as excitation (:data:`_GATE_SHARE`), keeps its evidence: a wheel locking on ice, a slip
+    angle at the limit.
     """
     vx = u[U_VX]
     vy_index = int(c[C_VY_INDEX])
