@@ -14,6 +14,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
+from mu_can.estimator.road_slope import (
+    R_BANK,
+    R_GRADE,
+    R_SIZE,
+    STEADY_AX_BAND_MPS2,
+    integration_variance_rate,
+    observe_bank,
+    observe_grade,
+    predict_slope,
+    slope_flags,
+    start_slope,
+)
 from mu_can.estimator.settings import (
     C_ACCEL_VAR,
     C_AX_OFFSET_SAMPLES,
@@ -28,8 +40,10 @@ from mu_can.estimator.settings import (
     C_PLAUSIBILITY_GAIN,
     C_PLAUSIBILITY_LIMIT,
     C_RATE_HZ,
+    C_SPEED_SIGNAL_VAR,
     C_VY_INDEX,
     C_VY_RATE,
+    C_WHEEL_SPEED_VAR,
     C_YAW_ACCEL_MODEL_VAR,
     C_YAW_OFFSET_SAMPLES,
     C_YAW_RATE_VAR,
@@ -38,6 +52,7 @@ from mu_can.estimator.signals import Signal
 from mu_can.estimator.status import Status
 from mu_can.estimator.vehicle_speed import (
     BRAKING_MPS2,
+    V_LAST_T,
     V_SPEED,
     V_VARIANCE,
     update_vehicle_speed,
@@ -82,7 +97,8 @@ W_AY_DISSENT = W_CALIBRATION + K_SIZE  # running mean of a_y's disagreement with
 W_AY_FLIPPED = W_AY_DISSENT + 1  # 1 from that mean's exceeding _FLIP_ON until it falls below 0
 W_AX_DISSENT = W_AY_DISSENT + 2  # running mean of a_x's disagreement with the wheels' slope
 W_AX_FLIPPED = W_AY_DISSENT + 3  # likewise
-W_SIZE = W_AY_DISSENT + 4
+W_SLOPE = W_AY_DISSENT + 4  # the road's grade and bank (road_slope.R_*) from here
+W_SIZE = W_SLOPE + R_SIZE
 
 # The sideslip acceleration v_y' = a_y - v_x r averages to nothing over a few seconds, as v_y
 # itself stays within a few m/s; a yaw-rate or a_y bias does not average out. Its mean over
@@ -125,6 +141,7 @@ _BRIDGED = int(Status.SPEED_BRIDGED)
 _WARMING_UP = int(Status.WARMING_UP)
 _IMPLAUSIBLE = int(Status.INPUTS_IMPLAUSIBLE)
 _SIGN_SUSPECT = int(Status.SIGN_SUSPECT)
+_ROAD_SLOPE = int(Status.ROAD_SLOPE)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -191,8 +208,11 @@ def condition_step(
     for i in range(dx.shape[0]):
         dx[i] = 0.0
 
-    calibration = window[W_CALIBRATION:]
+    calibration = window[W_CALIBRATION:W_CALIBRATION + K_SIZE]
     start_calibration(c, calibration)
+    slope = window[W_SLOPE:W_SLOPE + R_SIZE]
+    start_slope(slope)
+    predict_slope(slope, dt)
     cursor = int(window[W_CURSOR])
     for i in range(signals.shape[0]):
         ring[cursor, i] = signals[i]
@@ -226,7 +246,12 @@ def condition_step(
     ax = centre[_AX]
     ay = centre[_AY]
     straight = _straight(centre[_DELTA], ay, centre[_YAW])
-    if update_vehicle_speed(c, p, speed, t_s, centre, ax - window[W_AX_OFFSET], yaw_rate, vy,
+    # v_x' = a_x + r v_y - g sin(theta): the offset and the grade's change off a_x, and the
+    # grade's uncertainty on the integration (in at most max_gap_s: longer restarts it)
+    ax_kinematic = ax - window[W_AX_OFFSET] - slope[R_GRADE]
+    speed[V_VARIANCE] += integration_variance_rate(slope, True) * min(
+        max(t_s - speed[V_LAST_T], 0.0), c[C_MAX_GAP_S])
+    if update_vehicle_speed(c, p, speed, t_s, centre, ax_kinematic, yaw_rate, vy,
                             speed_signal, x, mu_std):
         flags |= _BRIDGED
     vx = speed[V_SPEED]
@@ -234,6 +259,10 @@ def condition_step(
         return flags | _LOW_SPEED
 
     yaw_acceleration, sxx = windowed_slope(ring_t, ring, _YAW)
+    observe_bank(slope, ay - vx * yaw_rate, yaw_rate, yaw_acceleration)
+    # a_x - v_x' = g sin(theta) - r v_y
+    _observe_grade(c, slope, ring, ring_t, centre, ax - window[W_AX_OFFSET] + yaw_rate * vy,
+                   flags & _BRIDGED != 0, sxx)
     if straight:
         # driving straight the yaw rate is 0: the sensor reads its offset
         _running_mean(window, W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, c[C_YAW_OFFSET_SAMPLES],
@@ -262,6 +291,9 @@ def condition_step(
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
         return flags  # nor are the radii learnt from an input that may be false
+    flags |= slope_flags(slope, window[W_AX_OFFSET])
+    if flags & _ROAD_SLOPE:
+        return flags  # a slope beyond the model: nothing is learnt from the step
     if (straight and not flags & _BRIDGED and abs(ax) <= _FREE_ROLLING_AX_MPS2
             and vx >= _CALIBRATION_MIN_SPEED_MPS):
         learn_calibration(c, p, calibration, centre, ax, yaw_rate, vy, vx, x, mu_std)
@@ -294,9 +326,58 @@ def condition_step(
         speed_var += calibration[K_VARIANCE + SPEED_FACTOR] * vx * vx
     _add_speed_uncertainty(x, p, u, normalised, vy_index, speed_var, point_work, z_work, r_cov)
     if vy_index >= 0:
-        # lateral kinematics: v_y' = a_y - r v_x
-        dx[vy_index] = dt * (ay - yaw_rate * vx)
+        # lateral kinematics: v_y' = a_y - r v_x - g sin(phi) cos(theta), the bank (with the
+        # a_y offset) as its filter has it, its uncertainty on v_y's random walk
+        dx[vy_index] = dt * (ay - yaw_rate * vx - slope[R_BANK])
+        q[vy_index, vy_index] += integration_variance_rate(slope, False) * dt
     return flags
+
+
+@numba.njit(cache=True, nogil=True)
+def _observe_grade(
+    c: NDArray[np.float64],
+    slope: NDArray[np.float64],
+    ring: NDArray[np.float64],
+    ring_t: NDArray[np.float64],
+    centre: NDArray[np.float64],
+    ax_mps2: float,
+    bridged: bool,
+    sxx: float,
+) -> None:
+    """Update the grade with a_x (``ax_mps2``: offset off, r v_y on) against the slope of
+    the reference speed (:func:`_reference_slope`; ``bridged``: the observer rode on a_x).
+
+    Only where a_x holds steady over the window: slip follows force, so under a steady
+    force even a driven or braked wheel's slope is the car's, and in a force's change none
+    is. Where the four wheels are the reference, they must also agree on their slope (one
+    spinning up would not). Each wheel speed or the speed signal is a sample of its noise
+    in the windowed slope, whose noise gain is ``sxx`` [s^2]
+    (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
+    """
+    low = math.inf
+    high = -math.inf
+    for k in range(ring.shape[0]):
+        low = min(low, ring[k, _AX])
+        high = max(high, ring[k, _AX])
+    if not high - low <= STEADY_AX_BAND_MPS2:
+        return
+    driven = int(c[C_DRIVEN_AXLE])
+    if math.isfinite(centre[_SPEED]):
+        noise_var = c[C_SPEED_SIGNAL_VAR]
+    elif driven == 2 or bridged:
+        low = math.inf
+        high = -math.inf
+        for w in range(4):
+            wheel_slope = windowed_slope(ring_t, ring, w)[0]
+            low = min(low, wheel_slope)
+            high = max(high, wheel_slope)
+        if not high - low <= STEADY_AX_BAND_MPS2:
+            return
+        noise_var = 0.25 * c[C_WHEEL_SPEED_VAR]  # the mean of four
+    else:
+        noise_var = 0.5 * c[C_WHEEL_SPEED_VAR]  # the mean of the free axle's two
+    observe_grade(slope, ax_mps2 - _reference_slope(c, ring, ring_t, centre, bridged),
+                  noise_var / sxx, c[C_RATE_HZ], ring.shape[0])
 
 
 @numba.njit(cache=True, nogil=True)

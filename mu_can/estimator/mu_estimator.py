@@ -12,11 +12,13 @@ from mu_can.estimator.conditioning import (
     W_AX_OFFSET,
     W_AX_OFFSET_SAMPLES,
     W_SIZE,
+    W_SLOPE,
     W_YAW_OFFSET,
     W_YAW_OFFSET_SAMPLES,
 )
 from mu_can.estimator.floor import initial_floor_state
 from mu_can.estimator.levels import L_MU_IN_USE, L_SIZE, axle_weights, write_levels
+from mu_can.estimator.road_slope import R_BANK, R_GRADE, R_GRADE_VAR
 from mu_can.estimator.settings import C_NORMALISED, EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import (
@@ -230,6 +232,13 @@ class MuEstimator:
         [m/s^2]."""
         return float(self._window[W_AX_OFFSET])
 
+    @property
+    def road_slope_mps2(self) -> tuple[float, float]:
+        """The road's grade and bank as the accelerometers feel them, (g sin(theta), g sin(phi)
+        cos(theta)) with the sensors' offsets [m/s^2] (:mod:`~mu_can.estimator.road_slope`)."""
+        slope = self._window[W_SLOPE:]
+        return (float(self._window[W_AX_OFFSET] + slope[R_GRADE]), float(slope[R_BANK]))
+
     def measurement_sensitivity(
         self, mu: NDArray[np.float64], jacobian_out: NDArray[np.float64]
     ) -> None:
@@ -301,7 +310,8 @@ class MuEstimator:
         # the prior was checked positive definite at construction: its redraw cannot fail
         compiled.redraw(kind, point_parameter, x, covariance, factor, points)
         self._nis_mean[0] = 0.0
-        for slot in (W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, W_AX_OFFSET, W_AX_OFFSET_SAMPLES):
+        for slot in (W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, W_AX_OFFSET, W_AX_OFFSET_SAMPLES,
+                     W_SLOPE + R_GRADE_VAR):  # the slopes start again from their prior
             self._window[slot] = 0.0
         self._speed[:] = self._speed0
         self.std[:] = self._std0

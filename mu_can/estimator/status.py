@@ -54,6 +54,11 @@ class Status(IntFlag):
     v_x r over a second of turning, or a_x against the wheels' slope over acceleration and
     braking. No measurement update while it lasts, and what was
     learnt is discarded (RELEARNING); ``check-config --log`` names the signal and the fix."""
+    ROAD_SLOPE = 1 << 16
+    """The road's grade or bank, as a_x against the wheels and a_y against v_x r read it, is
+    beyond what the model carries (over 10 %), or the grade changes faster than its estimate
+    follows: no measurement update while it lasts (the status word is 32 bits wide; a
+    consumer of the 16-bit MU_STATUS of older DBCs does not see this bit)."""
 
 
 NOT_EXCITED_ANY = (
@@ -62,7 +67,7 @@ NOT_EXCITED_ANY = (
 
 NO_UPDATE = (
     Status.INPUTS_STALE | Status.LOW_SPEED | Status.WARMING_UP | Status.INPUTS_IMPLAUSIBLE
-    | Status.SIGN_SUSPECT
+    | Status.SIGN_SUSPECT | Status.ROAD_SLOPE
 )
 """The bits under which a step makes no measurement update (its z is not to be used)."""
 
