@@ -41,7 +41,7 @@ _VALID_SIGNALS = {
     LEVELS_UNCERTAINTY_MESSAGE: "MU_LVU_VALID",
 }
 _STATUS_SIGNAL = "MU_STATUS"
-_STATUS_MAX = 0xFFFF
+_STATUS_MAX = 0xFFFF_FFFF  # MU_STATUS is 32 bits; bits 0-15 where the 16-bit one had them
 
 
 class OutputFrame(NamedTuple):
@@ -165,7 +165,7 @@ class EstimateEncoder:
         std
             Its one-sigma uncertainty [-], shape (4,).
         status
-            The :class:`~mu_can.estimator.status.Status` bit field, 0..0xFFFF.
+            The :class:`~mu_can.estimator.status.Status` bit field, 0..0xFFFFFFFF.
         valid
             False marks every frame invalid (the last frame at shutdown, no estimate yet).
         levels
@@ -182,7 +182,7 @@ class EstimateEncoder:
         ------
         ValueError
             ``mu`` or ``std`` is not of shape (4,), ``levels`` not of shape (7,), or
-            ``status`` does not fit 16 bits.
+            ``status`` does not fit 32 bits.
         """
         mu = np.asarray(mu, dtype=float)
         std = np.asarray(std, dtype=float)
@@ -192,7 +192,7 @@ class EstimateEncoder:
         if levels.shape != (L_SIZE,):
             raise ValueError(f"levels must have shape ({L_SIZE},), not {levels.shape}")
         if not 0 <= status <= _STATUS_MAX:
-            raise ValueError(f"status must fit 16 bits, not {status!r}")
+            raise ValueError(f"status must fit 32 bits, not {status!r}")
         _set_all(self._estimate, _MU_SIGNALS, mu.tolist())
         _set_all(self._uncertainty, _STD_SIGNALS, std.tolist())
         self._status.values[_STATUS_SIGNAL] = int(status)

@@ -19,6 +19,7 @@ from mu_can.estimator.road_slope import (
     R_GRADE,
     R_SIZE,
     STEADY_AX_BAND_MPS2,
+    STEADY_SPEED_SLOPE_MPS2,
     integration_variance_rate,
     observe_bank,
     observe_grade,
@@ -347,10 +348,11 @@ def _observe_grade(
     """Update the grade with a_x (``ax_mps2``: offset off, r v_y on) against the slope of
     the reference speed (:func:`_reference_slope`; ``bridged``: the observer rode on a_x).
 
-    Only where a_x holds steady over the window: slip follows force, so under a steady
-    force even a driven or braked wheel's slope is the car's, and in a force's change none
-    is. Where the four wheels are the reference, they must also agree on their slope (one
-    spinning up would not). Each wheel speed or the speed signal is a sample of its noise
+    Only where a_x holds steady over the window: slip follows force, so in a force's change
+    no wheel's slope is the car's. The wheels, as they may slip, only where that slope is
+    small too (:data:`~mu_can.estimator.road_slope.STEADY_SPEED_SLOPE_MPS2`), and where the
+    four are the reference, only where they agree on it (one spinning up would not). Each
+    wheel speed or the speed signal is a sample of its noise
     in the windowed slope, whose noise gain is ``sxx`` [s^2]
     (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
     """
@@ -376,8 +378,11 @@ def _observe_grade(
         noise_var = 0.25 * c[C_WHEEL_SPEED_VAR]  # the mean of four
     else:
         noise_var = 0.5 * c[C_WHEEL_SPEED_VAR]  # the mean of the free axle's two
-    observe_grade(slope, ax_mps2 - _reference_slope(c, ring, ring_t, centre, bridged),
-                  noise_var / sxx, c[C_RATE_HZ], ring.shape[0])
+    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged)
+    if not (math.isfinite(centre[_SPEED]) or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
+        return
+    observe_grade(slope, ax_mps2 - reference_slope, noise_var / sxx, c[C_RATE_HZ],
+                  ring.shape[0])
 
 
 @numba.njit(cache=True, nogil=True)

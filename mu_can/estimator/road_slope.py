@@ -64,6 +64,10 @@ _RATE_M2PS5 = 0.05
 # window (a_x within this band [m/s^2]): as it changes, so does every wheel's slip, and the
 # wheels' slope is no longer the car's.
 STEADY_AX_BAND_MPS2 = 0.5
+# Nor is a wheel speed's slope the car's where the wheel slips: at a steady slip kappa it is
+# (1 + kappa) v_x'. The wheels are taken only where the car's speed changes by less than
+# this [m/s^2]: 10 % of slip then errs by 0.1 m/s^2.
+STEADY_SPEED_SLOPE_MPS2 = 1.0
 # The grade filter's measurement beyond the windowed slope's own noise: slip changing with
 # drive torque, r v_y, the accelerometer's noise [m/s^2].
 _GRADE_MODEL_STD_MPS2 = 0.3

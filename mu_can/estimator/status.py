@@ -92,7 +92,8 @@ NOT_ACTIONABLE = (
 """The bits under which the output frames say VALID = 0: the estimate is the prior's, or
 rests on inputs that are missing or may be false (a wheel far off its radius reads as slip
 until its factor gets there). SPEED_SIGNAL_MISMATCH is not among them: v_x then comes from
-the wheels. NOT_EXCITED alone is not among them: once
+the wheels. ROAD_SLOPE neither: nothing is learnt on such a slope, so the estimate is what
+was learnt before it. NOT_EXCITED alone is not among them: once
 learnt, the estimate is the road's last known friction and its std grows honestly while
 nothing informs it; LOW_SPEED likewise (a stop does not change the road)."""
 
