@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from mu_can.decoding import OUTPUT_DBC, REFERENCE_DBC, DbcError, load_database
 from mu_can.encoding import EstimateEncoder
+from mu_can.estimator.status import Status
 
 DB = cantools.database.load_file(OUTPUT_DBC)
 DATA_IDS = {0x6A0: 0x0A60, 0x6A1: 0x0A61, 0x6A2: 0x0A62, 0x6A3: 0x0A63, 0x6A4: 0x0A64}
@@ -75,8 +76,8 @@ def test_argument_errors() -> None:
         encoder.encode(np.zeros(3), np.zeros(4), 0, True, LEVELS)
     with pytest.raises(ValueError, match="levels must have shape"):
         encoder.encode(np.zeros(4), np.zeros(4), 0, True, LEVELS[:6])
-    with pytest.raises(ValueError, match="16 bits"):
-        encoder.encode(np.zeros(4), np.zeros(4), 1 << 16, True, LEVELS)
+    with pytest.raises(ValueError, match="32 bits"):
+        encoder.encode(np.zeros(4), np.zeros(4), 1 << 32, True, LEVELS)
 
 
 def test_database_without_output_messages() -> None:
@@ -87,7 +88,7 @@ def test_database_without_output_messages() -> None:
 @given(
     st.lists(st.floats(-1.0, 3.0), min_size=4, max_size=4),
     st.lists(st.floats(0.0, 5.0), min_size=4, max_size=4),
-    st.integers(0, 0xFFFF),
+    st.integers(0, 0xFFFF_FFFF),
 )
 def test_round_trip_within_scaling(mu, std, status) -> None:
     frames = EstimateEncoder(DB).encode(mu, std, status, True, LEVELS)
@@ -112,3 +113,17 @@ def test_the_levels_frames_decode_as_a_consumer_reads_them() -> None:
     for name in ("MU_LEVELS", "MU_LEVELS_UNCERTAINTY"):
         data = bytearray(by_name[name].data)
         assert e2e.p01.e2e_p01_check(data, DATA_IDS[DB.get_message_by_name(name).frame_id])
+
+
+def test_a_consumer_of_the_16_bit_status_still_reads_its_bits(tmp_path) -> None:
+    # MU_STATUS grew from 16 to 32 bits (DLC 4 to 6) for ROAD_SLOPE: the old DBC's decoder
+    # must still find bits 0-15 where they were
+    old_text = OUTPUT_DBC.read_text(encoding="utf-8").replace(
+        "BO_ 1698 MU_STATUS: 6 MU_CAN", "BO_ 1698 MU_STATUS: 4 MU_CAN").replace(
+        "MU_STATUS : 16|32@1+ (1,0) [0|4294967295]", "MU_STATUS : 16|16@1+ (1,0) [0|65535]")
+    old = cantools.database.load_string(old_text, strict=False)
+    status = int(Status.ROAD_SLOPE | Status.SIGN_SUSPECT | Status.NOT_EXCITED_FL)
+    frame = EstimateEncoder(DB).encode(np.zeros(4), np.zeros(4), status, True, LEVELS)[2]
+    assert len(frame.data) == 6
+    assert DB.decode_message(0x6A2, frame.data)["MU_STATUS"] == status
+    assert old.decode_message(0x6A2, frame.data[:4])["MU_STATUS"] == status & 0xFFFF

@@ -356,6 +356,8 @@ def _observe_grade(
     in the windowed slope, whose noise gain is ``sxx`` [s^2]
     (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
     """
+    if c[C_AX_OFFSET_SAMPLES] == 0.0:
+        return  # a_x's excess over v_x' is not to be learnt (accel_x_offset_time_s 0)
     low = math.inf
     high = -math.inf
     for k in range(ring.shape[0]):

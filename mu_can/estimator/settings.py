@@ -96,7 +96,8 @@ class EstimatorSettings:
     averaged [s]; 0: not learnt. There the reference wheels roll freely, so their speed's
     slope is v_x' and the accelerometer's excess over it is its offset plus the road's grade
     (g sin theta). Left in, the offset integrates into v_x wherever v_x is bridged on a_x:
-    0.03 m/s^2 over a 5 s stop is 0.15 m/s, a slip of 3 % at 5 m/s."""
+    0.03 m/s^2 over a 5 s stop is 0.15 m/s, a slip of 3 % at 5 m/s. 0 also stops the faster
+    grade estimate (:mod:`~mu_can.estimator.road_slope`), which learns the same excess."""
     yaw_acceleration_model_error_radps2: float = 0.6
     yaw_acceleration_window_s: float = 0.08
     """Length of the centred least-squares derivative of yaw rate; inputs lag by half of it."""
