@@ -41,6 +41,7 @@ from mu_can.estimator.settings import (
     C_PLAUSIBILITY_GAIN,
     C_PLAUSIBILITY_LIMIT,
     C_RATE_HZ,
+    C_SPEED_SCALE_VAR,
     C_SPEED_SIGNAL_VAR,
     C_VY_INDEX,
     C_VY_RATE,
@@ -262,8 +263,8 @@ def condition_step(
     yaw_acceleration, sxx = windowed_slope(ring_t, ring, _YAW)
     observe_bank(slope, ay - vx * yaw_rate, yaw_rate, yaw_acceleration)
     # a_x - v_x' = g sin(theta) - r v_y
-    _observe_grade(c, slope, ring, ring_t, centre, ax - window[W_AX_OFFSET] + yaw_rate * vy,
-                   flags & _BRIDGED != 0, sxx)
+    _observe_grade(c, slope, calibration, ring, ring_t, centre,
+                   ax - window[W_AX_OFFSET] + yaw_rate * vy, flags & _BRIDGED != 0, sxx)
     if straight:
         # driving straight the yaw rate is 0: the sensor reads its offset
         _running_mean(window, W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, c[C_YAW_OFFSET_SAMPLES],
@@ -338,6 +339,7 @@ def condition_step(
 def _observe_grade(
     c: NDArray[np.float64],
     slope: NDArray[np.float64],
+    calibration: NDArray[np.float64],
     ring: NDArray[np.float64],
     ring_t: NDArray[np.float64],
     centre: NDArray[np.float64],
@@ -351,9 +353,12 @@ def _observe_grade(
     Only where a_x holds steady over the window: slip follows force, so in a force's change
     no wheel's slope is the car's. The wheels, as they may slip, only where that slope is
     small too (:data:`~mu_can.estimator.road_slope.STEADY_SPEED_SLOPE_MPS2`), and where the
-    four are the reference, only where they agree on it (one spinning up would not). Each
-    wheel speed or the speed signal is a sample of its noise
-    in the windowed slope, whose noise gain is ``sxx`` [s^2]
+    four are the reference, only where they agree on it (one spinning up would not). The
+    speed signal only once its scale is learnt (its std below a third of its prior's,
+    ``calibration``): the ring holds it over the scale of each sample's step, and a scale
+    still being learnt (2.5 % within the first two seconds) changes its slope by half a
+    m/s^2. Each wheel speed or the speed signal is a sample of its noise in the windowed
+    slope, whose noise gain is ``sxx`` [s^2]
     (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
     """
     if c[C_AX_OFFSET_SAMPLES] == 0.0:
@@ -367,6 +372,8 @@ def _observe_grade(
         return
     driven = int(c[C_DRIVEN_AXLE])
     if math.isfinite(centre[_SPEED]):
+        if calibration[K_VARIANCE + SPEED_FACTOR] > c[C_SPEED_SCALE_VAR] / 9.0:
+            return
         noise_var = c[C_SPEED_SIGNAL_VAR]
     elif driven == 2 or bridged:
         low = math.inf

@@ -121,6 +121,12 @@ class MultipleModelEstimator:
         """Offset of a_x taken off the v_x integration [m/s^2]."""
         return self.exact.accel_x_offset_mps2
 
+    @property
+    def road_slope_mps2(self) -> tuple[float, float]:
+        """The road's grade and bank as the accelerometers feel them [m/s^2] (both forms see
+        the same inputs; the exact form's)."""
+        return self.exact.road_slope_mps2
+
     def step(self, t_ns: int, signals: NDArray[np.float64]) -> int:
         """Advance both forms to ``t_ns`` with the inputs of this step; see
         :meth:`MuEstimator.step <mu_can.estimator.mu_estimator.MuEstimator.step>`."""
