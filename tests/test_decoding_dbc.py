@@ -48,7 +48,8 @@ def test_output_messages() -> None:
     mu = names["MU_ESTIMATE"].get_signal_by_name("MU_FL")
     assert (mu.scale, mu.minimum, mu.maximum) == (0.001, 0.0, 2.0)
     status = names["MU_STATUS"].get_signal_by_name("MU_STATUS")
-    assert status.length == 16
+    assert (status.start, status.length) == (16, 32)  # bits 0-15 where the 16-bit word had them
+    assert names["MU_STATUS"].length == 6
 
 
 def test_reference_vehicle_matches_the_default_bindings() -> None:

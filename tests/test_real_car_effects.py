@@ -145,94 +145,28 @@ EFFECTS: dict[str, tuple[tuple[str, ...], dict[str, object]]] = {
 config's (or the plant's vehicle and tyre)."""
 
 XFAIL: dict[tuple[str, str], str] = {
-    ("none", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 0.5%; front confidently wrong 11.9%; front mu+2std<0.6 at "
-        "low use 1.0%; rear confidently wrong 0.4%; road confidently wrong 1.1%"),
     ("grade_6%", "paper_dry"): (
-        "fl mu+2std<0.6 at low use 11.7%; fr mu+2std<0.6 at low use 11.7%; rl mu+2std<0.6 at "
-        "low use 11.0%; rr mu+2std<0.6 at low use 6.9%; front confidently wrong 12.8%; front "
-        "mu+2std<0.6 at low use 11.7%; rear confidently wrong 0.8%; rear mu+2std<0.6 at low use"
-        " 11.0%; road confidently wrong 11.5%; road mu+2std<0.6 at low use 11.7%"),
-    ("bank_3%", "paper_dry"): (
-        "fl mu+2std<0.6 at low use 0.6%; fr mu+2std<0.6 at low use 0.2%; front confidently "
-        "wrong 11.9%; front mu+2std<0.6 at low use 0.4%; rear confidently wrong 0.5%; road "
-        "confidently wrong 1.1%"),
-    ("speed_signal_2.5%_high", "paper_dry"): (
-        "front confidently wrong 8.5%; rear confidently wrong 0.5%; road confidently wrong 1.1%"),
-    ("speed_signal_8%_high", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 0.5%; front confidently wrong 11.9%; front mu+2std<0.6 at "
-        "low use 1.0%; rear confidently wrong 0.4%; road confidently wrong 1.1%"),
-    ("radii_2%", "cruise"): (
-        "fl mu+2std<0.6 at low use 57.8%; fr mu+2std<0.6 at low use 97.8%; front mu+2std<0.6 at"
-        " low use 94.2%; road mu+2std<0.6 at low use 7.2%"),
-    ("radii_2%", "paper_dry"): (
-        "fr confidently wrong 2.1%; fr mu+2std<0.6 at low use 66.8%; front confidently wrong "
-        "10.4%; front mu+2std<0.6 at low use 39.8%; rear confidently wrong 0.4%; road "
-        "confidently wrong 1.6%"),
+        "fl fr rl rr mu+2std<0.6 at low use 11.7/11.7/11.0/4.4%; front confidently wrong "
+        "12.9%; road confidently wrong 4.7%; front rear road mu+2std<0.6 at low use "
+        "11.7/11.0/11.7%"),
     ("radius_6%", "cruise"): (
-        "fr mu+2std<0.6 at low use 98.6%; front mu+2std<0.6 at low use 64.1%"),
+        "fr mu+2std<0.6 at low use 7.5%: the flag is raised, the wheel still learns"),
     ("radius_6%", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 72.1%; front confidently wrong 7.1%; road confidently wrong "
-        "0.9%"),
-    ("steer_steps_1.5deg", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 0.6%; front confidently wrong 11.9%; front mu+2std<0.6 at "
-        "low use 1.0%; rear confidently wrong 0.4%; road confidently wrong 1.1%"),
-    ("steer_steps_0.1deg", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 0.5%; front confidently wrong 11.9%; front mu+2std<0.6 at "
-        "low use 1.0%; rear confidently wrong 0.4%; road confidently wrong 1.1%"),
-    ("variable_ratio_6%", "paper_dry"): (
-        "fr confidently wrong 0.3%; fr mu+2std<0.6 at low use 0.4%; front confidently wrong "
-        "14.2%; front mu+2std<0.6 at low use 15.9%; rear confidently wrong 0.4%"),
+        "fr mu+2std<0.6 at low use 16.9%: the flag is raised, the wheel still learns"),
     ("steer_compliance", "paper_dry"): (
-        "fl mu+2std<0.6 at low use 3.0%; fr confidently wrong 1.2%; fr mu+2std<0.6 at low use "
-        "24.2%; front confidently wrong 23.2%; front mu+2std<0.6 at low use 34.3%"),
-    ("imu_offsets", "paper_dry"): (
-        "fr confidently wrong 0.3%; fr mu+2std<0.6 at low use 0.4%; front confidently wrong "
-        "9.9%; rear confidently wrong 0.1%; road confidently wrong 0.9%"),
-    ("imu_misalignment_1deg", "paper_dry"): (
-        "front confidently wrong 10.8%; rear confidently wrong 0.6%; road confidently wrong "
-        "2.6%"),
-    ("frames_10-100Hz_loss_blackout", "paper_dry"): (
-        "front mu+2std<0.6 at low use 0.1%"),
-    ("flipped_ACCEL_X", "paper_dry"): (
-        "road confidently wrong 0.4%"),
+        "fl fr mu+2std<0.6 at low use 0.2/23.2%; front confidently wrong 4.3%; front "
+        "mu+2std<0.6 at low use 32.5%"),
     ("flipped_YAW_RATE", "paper_dry"): (
-        "fl mu+2std<0.6 at low use 9.5%; fr mu+2std<0.6 at low use 9.5%; rl mu+2std<0.6 at low "
-        "use 9.5%; rr mu+2std<0.6 at low use 9.5%; front mu+2std<0.6 at low use 9.6%; rear "
-        "confidently wrong 0.5%; rear mu+2std<0.6 at low use 9.6%; road confidently wrong 1.1%;"
-        " road mu+2std<0.6 at low use 9.6%"),
+        "every wheel and level mu+2std<0.6 at low use 9.1-9.5%; road confidently wrong 0.9%"),
     ("flipped_STEER_ANGLE", "paper_dry"): (
-        "fl confidently wrong 0.6%; fl mu+2std<0.6 at low use 17.4%; fr mu+2std<0.6 at low use "
-        "20.5%; rl mu+2std<0.6 at low use 59.7%; rr mu+2std<0.6 at low use 64.6%; front "
-        "confidently wrong 18.1%; front mu+2std<0.6 at low use 22.1%; rear confidently wrong "
-        "36.1%; rear mu+2std<0.6 at low use 69.3%; road confidently wrong 25.2%; road "
-        "mu+2std<0.6 at low use 23.5%"),
+        "fl fr rl rr mu+2std<0.6 at low use 20.4/20.7/62.9/65.4%; front rear road confidently"
+        " wrong 5.8/27.9/16.1%"),
     ("flipped_WHEEL_SPEED_FL", "cruise"): (
-        "fl fr rl rr mu+2std<0.6 at low use 98.6/97.8/97.8/97.8%; front rear road 98.3/98.0/"
-        "98.2%"),
+        "fl mu+2std<0.6 at low use 98.6%"),
     ("flipped_WHEEL_SPEED_FL", "paper_dry"): (
-        "fl fr rl rr mu+2std<0.6 at low use 96.5/27.7/29.4/72.7%; front rear road 57.6/71.1/"
-        "71.4%; road confidently wrong 0.3%"),
+        "fl mu+2std<0.6 at low use 74.4%; front 0.2%"),
     ("flipped_SPEED", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 0.5%; front confidently wrong 11.9%; front mu+2std<0.6 at "
-        "low use 1.0%; rear confidently wrong 0.4%; road confidently wrong 1.1%"),
-    ("stiffness_+30%/-30%", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 1.0%; front confidently wrong 9.7%; front mu+2std<0.6 at low"
-        " use 1.0%; road confidently wrong 3.0%"),
-    ("stiffness_-30%/+30%", "paper_dry"): (
-        "fl confidently wrong 0.4%; fr confidently wrong 0.9%; fr mu+2std<0.6 at low use 0.4%; "
-        "front confidently wrong 15.9%; front mu+2std<0.6 at low use 3.8%; road confidently "
-        "wrong 6.7%"),
-    ("held_out_vehicle_awd", "paper_dry"): (
-        "rear confidently wrong 0.5%; road confidently wrong 0.7%"),
-    ("held_out_tyre_all_season", "paper_dry"): (
-        "front confidently wrong 11.7%; road confidently wrong 2.9%"),
-    ("held_out_tyre_run_flat", "paper_dry"): (
-        "fl confidently wrong 0.6%; fr confidently wrong 0.2%; front confidently wrong 11.9%; "
-        "road confidently wrong 0.4%"),
-    ("held_out_tyre_light_truck", "paper_dry"): (
-        "front confidently wrong 18.9%; rear confidently wrong 0.1%; road confidently wrong "
-        "13.2%"),
+        "every wheel and level mu+2std<0.6 at low use 6.1-7.0%"),
 }
 """What today's estimator fails, as measured (seed 1): (effect, scenario) -> the share of the
 steps each level is dishonest in. ``none`` shows what the spec-sheet config does on the
