@@ -16,6 +16,7 @@ import numpy as np
 from mu_can.busio import Frame
 from mu_can.config import load_config
 from mu_can.decoding import REFERENCE_DBC, load_database
+from mu_can.decoding.database import message_layout
 from mu_can.decoding.e2e import message_e2e, protect
 from mu_can.estimator.signals import Signal
 from tests.own_model_drive import Profile, drive
@@ -58,7 +59,7 @@ def reference_frames(
     vehicle = config.vehicle
     rng = random.Random(seed)
     messages = {name: db.get_message_by_name(name) for name in ("WHEEL_SPEEDS", "STEERING", "IMU")}
-    protection = {name: message_e2e(m) for name, m in messages.items()}
+    protection = {name: message_e2e(message_layout(m)) for name, m in messages.items()}
     counters = dict.fromkeys(messages, 0)
     phase_ns = {name: (k + 1) * 1_300_000 for k, name in enumerate(messages)}
     frames: list[Frame] = []

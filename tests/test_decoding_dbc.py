@@ -10,7 +10,7 @@ from pathlib import Path
 import cantools
 import pytest
 
-from mu_can.decoding.database import OUTPUT_DBC, REFERENCE_DBC, load_database
+from mu_can.decoding.database import OUTPUT_DBC, REFERENCE_DBC, load_database, message_layout
 from mu_can.decoding.e2e import E2EProfile, message_e2e
 from mu_can.decoding.errors import DbcError
 
@@ -40,7 +40,7 @@ def test_output_messages() -> None:
         assert not message.is_extended_frame
         assert 0x6A0 <= message.frame_id <= 0x6AF
         assert message.cycle_time == 20
-        protection = message_e2e(message)
+        protection = message_e2e(message_layout(message))
         assert protection.profile is E2EProfile.P01
         data_ids.add(protection.data_id)
         assert all(s.byte_order == "little_endian" for s in message.signals)
@@ -71,8 +71,9 @@ def test_reference_vehicle_matches_the_default_bindings() -> None:
         signal = imu.get_signal_by_name(name)
         assert signal.unit == "m/s^2" and signal.is_signed
     assert db.get_message_by_name("STEERING").get_signal_by_name("STEER_ANGLE").scale == 0.1
-    assert message_e2e(imu).profile is E2EProfile.P01
-    assert message_e2e(db.get_message_by_name("WHEEL_SPEEDS")).profile is E2EProfile.P02
+    assert message_e2e(message_layout(imu)).profile is E2EProfile.P01
+    wheels = message_layout(db.get_message_by_name("WHEEL_SPEEDS"))
+    assert message_e2e(wheels).profile is E2EProfile.P02
 
 
 def test_load_database_always_adds_the_output_dbc() -> None:

@@ -13,7 +13,7 @@ import pytest
 
 from mu_can.busio import CandumpWriter
 from mu_can.decoding.database import OUTPUT_DBC, REFERENCE_DBC, load_database
-from mu_can.decoding.dbc_cache import cache_dir
+from mu_can.decoding.layout_cache import cache_dir
 from tests.own_model_drive import sine_steer
 from tests.reference_traffic import reference_frames
 

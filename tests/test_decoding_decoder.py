@@ -25,6 +25,7 @@ from mu_can.decoding import (
     load_database,
     stale_signals,
 )
+from mu_can.decoding.database import database_layout
 from mu_can.estimator.signals import N_SIGNALS, REQUIRED_SIGNALS, Signal
 
 RADIUS_M = 0.353
@@ -42,7 +43,8 @@ OTHER_DB = load_database(OTHER_STYLE_DBC)
 
 
 def make_decoder(bindings=REFERENCE_BINDINGS, db=DB, **kwargs) -> SignalDecoder:
-    return SignalDecoder(db, bindings, wheel_radius_m=RADIUS_M, steering_ratio=RATIO, **kwargs)
+    return SignalDecoder(database_layout(db), bindings, wheel_radius_m=RADIUS_M,
+                         steering_ratio=RATIO, **kwargs)
 
 
 def frame(name: str, counter: int = 0, *, db=DB, scaling: bool = True, **values) -> bytes:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import cantools
 import pytest
 
-from mu_can.decoding.database import REFERENCE_DBC
+from mu_can.decoding.database import REFERENCE_DBC, database_layout
 from mu_can.decoding.e2e import (
     CounterMonitor,
     E2EConfig,
@@ -18,6 +18,11 @@ from mu_can.decoding.e2e import (
     signal_bits,
 )
 from mu_can.decoding.errors import E2EConfigError
+from mu_can.decoding.layout import Layout
+
+
+def load_layout_string(text: str) -> Layout:
+    return database_layout(cantools.database.load_string(text))
 
 # Reference vectors of the autosar-e2e test suite (AUTOSAR E2E protocol specification
 # examples): Profile 1, data ID 0x123, mode BOTH, 8 zero bytes; Profile 2, data ID list 0..15.
@@ -71,7 +76,7 @@ def test_config_validation() -> None:
 
 
 def test_dbc_attributes_are_read() -> None:
-    db = cantools.database.load_file(REFERENCE_DBC)
+    db = database_layout(cantools.database.load_file(REFERENCE_DBC))
     imu = message_e2e(db.get_message_by_name("IMU"))
     assert imu == E2EConfig(E2EProfile.P01, data_id=0x0B30)
     wheels = message_e2e(db.get_message_by_name("WHEEL_SPEEDS"))
@@ -84,7 +89,7 @@ def test_dbc_attributes_are_read() -> None:
 
 
 def test_header_layout_is_checked() -> None:
-    db = cantools.database.load_string(
+    db = load_layout_string(
         'VERSION ""\nNS_ :\nBS_:\nBU_: ECU\n'
         "BO_ 16 SHIFTED: 8 ECU\n"
         ' SG_ CRC : 8|8@1+ (1,0) [0|255] "" Vector__XXX\n'
@@ -99,7 +104,7 @@ def test_header_layout_is_checked() -> None:
 
 
 def test_motorola_signal_bits() -> None:
-    db = cantools.database.load_string(
+    db = load_layout_string(
         'VERSION ""\nNS_ :\nBS_:\nBU_: ECU\nBO_ 1 M: 8 ECU\n'
         ' SG_ A : 7|8@0+ (1,0) [0|0] "" Vector__XXX\n'
         ' SG_ B : 11|4@0+ (1,0) [0|0] "" Vector__XXX\n'

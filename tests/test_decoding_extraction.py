@@ -13,14 +13,20 @@ from hypothesis import strategies as st
 
 from mu_can.decoding import OUTPUT_DBC, REFERENCE_DBC
 from mu_can.decoding.compiled_fields import MAX_PAYLOAD_BYTES, STORED, field_table, store_fields
+from mu_can.decoding.database import database_layout
 from mu_can.decoding.extraction import bit_field, extract, frame_fields
 
 OTHER_STYLE_DBC = Path(__file__).parent / "data" / "dbc" / "other_style.dbc"
 MESSAGES = [
     message
     for path in (REFERENCE_DBC, OUTPUT_DBC, OTHER_STYLE_DBC)
-    for message in cantools.database.load_file(path).messages
+    for message in database_layout(cantools.database.load_file(path)).messages
 ]
+CANTOOLS = {
+    message.name: message
+    for path in (REFERENCE_DBC, OUTPUT_DBC, OTHER_STYLE_DBC)
+    for message in cantools.database.load_file(path).messages
+}
 
 
 @pytest.mark.parametrize("message", MESSAGES, ids=lambda m: m.name)
@@ -28,7 +34,7 @@ MESSAGES = [
 @given(data=st.data())
 def test_extraction_equals_cantools(message, data):
     payload = data.draw(st.binary(min_size=message.length, max_size=message.length))
-    expected = message.decode_simple(payload, decode_choices=False, scaling=True)
+    expected = CANTOOLS[message.name].decode_simple(payload, decode_choices=False, scaling=True)
     signals = [s for s in message.signals if bit_field(message, s) is not None]
     out = [0.0] * len(signals)
     extract(frame_fields([bit_field(message, s) for s in signals]), payload, out)

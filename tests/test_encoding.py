@@ -9,10 +9,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mu_can.decoding import OUTPUT_DBC, REFERENCE_DBC, DbcError, load_database
+from mu_can.decoding import OUTPUT_DBC, REFERENCE_DBC, DbcError, load_layout
+from mu_can.decoding.database import database_layout
 from mu_can.encoding import EstimateEncoder
 
 DB = cantools.database.load_file(OUTPUT_DBC)
+LAYOUT = database_layout(DB)
 DATA_IDS = {0x6A0: 0x0A60, 0x6A1: 0x0A61, 0x6A2: 0x0A62, 0x6A3: 0x0A63, 0x6A4: 0x0A64}
 LEVELS = np.array([0.7, 0.5, 0.62, 0.04, 0.06, 0.05, 0.31])  # front, rear, road, stds, in use
 
@@ -22,7 +24,7 @@ def decode_all(frames):
 
 
 def test_frames_decode_back_to_the_estimate() -> None:
-    encoder = EstimateEncoder(load_database(REFERENCE_DBC))
+    encoder = EstimateEncoder(load_layout(REFERENCE_DBC, {}))
     mu = np.array([0.85, 0.9, 0.3, 1.2])
     std = np.array([0.05, 0.1, 0.5, 1.0])
     frames = encoder.encode(mu, std, 0b1_0000_0010, True, LEVELS)
@@ -41,7 +43,7 @@ def test_frames_decode_back_to_the_estimate() -> None:
 
 
 def test_values_are_clipped_and_nan_is_sna() -> None:
-    encoder = EstimateEncoder(DB)
+    encoder = EstimateEncoder(LAYOUT)
     estimate, uncertainty, _ = decode_all(
         encoder.encode([3.0, -0.2, np.nan, 2.0], [10.0, 0.0, np.nan, -1.0], 0, True, LEVELS)
     )[:3]
@@ -52,7 +54,7 @@ def test_values_are_clipped_and_nan_is_sna() -> None:
 
 
 def test_counters_and_crc() -> None:
-    encoder = EstimateEncoder(DB)
+    encoder = EstimateEncoder(LAYOUT)
     for step in range(40):
         frames = encoder.encode(np.full(4, 0.5), np.full(4, 0.1), step, True, LEVELS)
         for f in frames:
@@ -63,14 +65,14 @@ def test_counters_and_crc() -> None:
 
 
 def test_last_frame_marked_invalid() -> None:
-    frames = EstimateEncoder(DB).encode(np.full(4, 0.5), np.full(4, 0.1), 0, False, LEVELS)
+    frames = EstimateEncoder(LAYOUT).encode(np.full(4, 0.5), np.full(4, 0.1), 0, False, LEVELS)
     assert len(frames) == 5
     for decoded in decode_all(frames):
         assert [v for k, v in decoded.items() if k.endswith("_VALID")] == [0]
 
 
 def test_argument_errors() -> None:
-    encoder = EstimateEncoder(DB)
+    encoder = EstimateEncoder(LAYOUT)
     with pytest.raises(ValueError, match="shape"):
         encoder.encode(np.zeros(3), np.zeros(4), 0, True, LEVELS)
     with pytest.raises(ValueError, match="levels must have shape"):
@@ -81,7 +83,7 @@ def test_argument_errors() -> None:
 
 def test_database_without_output_messages() -> None:
     with pytest.raises(DbcError, match="no message MU_ESTIMATE"):
-        EstimateEncoder(cantools.database.load_file(REFERENCE_DBC))
+        EstimateEncoder(database_layout(cantools.database.load_file(REFERENCE_DBC)))
 
 
 @given(
@@ -90,7 +92,7 @@ def test_database_without_output_messages() -> None:
     st.integers(0, 0xFFFF),
 )
 def test_round_trip_within_scaling(mu, std, status) -> None:
-    frames = EstimateEncoder(DB).encode(mu, std, status, True, LEVELS)
+    frames = EstimateEncoder(LAYOUT).encode(mu, std, status, True, LEVELS)
     estimate, uncertainty, sts, _, _ = decode_all(frames)
     got_mu = [estimate[f"MU_{w}"] for w in ("FL", "FR", "RL", "RR")]
     got_std = [uncertainty[f"MU_STD_{w}"] for w in ("FL", "FR", "RL", "RR")]
@@ -101,7 +103,7 @@ def test_round_trip_within_scaling(mu, std, status) -> None:
 
 def test_the_levels_frames_decode_as_a_consumer_reads_them() -> None:
     # a consumer with only the output DBC: decode by ID, read the signals by name
-    frames = EstimateEncoder(DB).encode(np.full(4, 0.5), np.full(4, 0.1), 0, True, LEVELS)
+    frames = EstimateEncoder(LAYOUT).encode(np.full(4, 0.5), np.full(4, 0.1), 0, True, LEVELS)
     by_name = {DB.get_message_by_frame_id(f.arbitration_id).name: f for f in frames}
     levels = DB.decode_message("MU_LEVELS", by_name["MU_LEVELS"].data)
     spread = DB.decode_message("MU_LEVELS_UNCERTAINTY", by_name["MU_LEVELS_UNCERTAINTY"].data)

@@ -18,6 +18,7 @@ from mu_can.busio import Frame
 from mu_can.cli.main import main
 from mu_can.config import load_config
 from mu_can.decoding import OUTPUT_DBC, REFERENCE_DBC, load_database
+from mu_can.decoding.database import message_layout
 from mu_can.decoding.e2e import message_e2e, protect
 from mu_can.estimator.status import NOT_ACTIONABLE, Status, consumer_may_act
 from mu_can.loop.pipeline import Pipeline
@@ -117,7 +118,7 @@ def spoofed(frames: list[Frame], start_s: float, end_s: float) -> list[Frame]:
     ``end_s``: a valid CRC and the real counter + 1, so that the real frames are the ones
     refused, and a car with 60 % of the real yaw rate and lateral acceleration (a_y = v_x r
     still holds: no plausibility check can tell)."""
-    protection = message_e2e(IMU)
+    protection = message_e2e(message_layout(IMU))
     t0 = frames[0].t_ns
     out = []
     for f in frames:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from mu_can.config import load_config
+from mu_can.decoding.database import message_layout
 from mu_can.decoding.e2e import message_e2e
 from mu_can.estimator.signals import Signal
 from mu_can.simulation.drive import run_scenario
@@ -67,7 +68,7 @@ def test_cycle_times_jitter_and_counters(drive, name):
     assert np.all(np.abs(period - cycle_ns) <= 2 * 300_000)
     assert np.any(period != cycle_ns)  # jittered
     assert len(frames) == pytest.approx(6.0 / (message.cycle_time / 1000), abs=1)
-    protection = message_e2e(message)
+    protection = message_e2e(message_layout(message))
     if protection.profile != "NONE":
         counters = np.array([f.data[1] & 0x0F for f in frames])
         expected = np.arange(len(frames)) % protection.counter_modulus

@@ -16,8 +16,7 @@ import zlib
 from collections.abc import Iterable, Iterator
 from itertools import chain
 from pathlib import Path
-
-import can
+from typing import TYPE_CHECKING
 
 from mu_can.busio._candump_lines import MAX_SECONDS
 from mu_can.busio.candump import read_candump
@@ -33,6 +32,9 @@ from mu_can.busio.summary import (
     UNUSED,
     LogSummary,
 )
+
+if TYPE_CHECKING:
+    import can
 
 CANDUMP_SUFFIX = ".log"
 PYTHON_CAN_SUFFIXES = frozenset({".asc", ".blf", ".csv", ".db", ".mf4", ".trc"})
@@ -135,6 +137,9 @@ def _probe_candump(file: Path) -> None:
 def _read_with_python_can(
     file: Path, wanted: frozenset[FrameKey] | None
 ) -> tuple[Iterator[Frame], LogSummary]:
+    # Imported here: a candump log is read without python-can, which costs a start ~0.15 s.
+    import can
+
     try:
         reader = can.LogReader(file)
     except Exception as exc:  # python-can raises whatever its format readers and parsers raise
@@ -210,6 +215,8 @@ def _blf_size_problem(file: Path, reader: can.io.generic.MessageReader) -> str:
     python-can reads a BLF cut short (a copy interrupted, a disk full) as if it ended there;
     the header's file size, written when the writer closed, tells.
     """
+    import can
+
     if not isinstance(reader, can.BLFReader) or file.suffix.lower() != ".blf":
         return ""
     expected = reader.file_size

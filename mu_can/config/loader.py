@@ -13,9 +13,9 @@ import yaml
 from mu_can.config import schema, sections, signals, yaml_file
 from mu_can.config.checks import Problems, known_keys, mapping, number
 from mu_can.config.model import Config, default_config_path
-from mu_can.decoding.database import load_database
 from mu_can.decoding.e2e import E2ESettings
 from mu_can.decoding.errors import DbcError
+from mu_can.decoding.layout_cache import load_layout
 
 
 def load_config(path: str | os.PathLike[str] | None = None) -> Config:
@@ -66,7 +66,7 @@ def load_config(path: str | os.PathLike[str] | None = None) -> Config:
     database = None
     if dbc_paths is not None:
         try:
-            database = load_database(dbc_paths)
+            database = load_layout(dbc_paths)
         except DbcError as error:
             problems.add("dbc", _dbc_problem(error, top["dbc"], dbc_paths))
     bindings = None

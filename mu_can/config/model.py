@@ -7,12 +7,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cantools.database.can import Database
-
 from mu_can.config.schema import OUTPUT_MESSAGES
 from mu_can.decoding.bindings import SignalBinding
 from mu_can.decoding.decoder import SignalDecoder
 from mu_can.decoding.e2e import E2ESettings
+from mu_can.decoding.layout import Layout
 from mu_can.encoding.encoder import EstimateEncoder
 from mu_can.estimator import (
     EstimatorSettings,
@@ -59,7 +58,7 @@ class Config:
     dbc_paths
         The vehicle DBC files, resolved against the file's folder (the output DBC is implied).
     database
-        All of them and the output DBC in one cantools database.
+        All of them and the output DBC: their messages' layout.
     bus
         Keyword arguments of ``can.Bus``; empty: python-can's own configuration.
     rate_hz
@@ -78,7 +77,7 @@ class Config:
 
     path: Path
     dbc_paths: tuple[Path, ...]
-    database: Database
+    database: Layout
     bus: Mapping[str, Any]
     rate_hz: float
     vehicle: VehicleParameters

@@ -10,8 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from cantools.database.can import Database, Message
-
 from mu_can.config import schema
 from mu_can.config.checks import (
     Problems,
@@ -28,6 +26,7 @@ from mu_can.decoding.bindings import CONFIG_KEYS, SignalBinding
 from mu_can.decoding.decoder import SignalDecoder
 from mu_can.decoding.e2e import E2ESettings, message_e2e
 from mu_can.decoding.errors import BindingError, E2EConfigError
+from mu_can.decoding.layout import Layout, MessageLayout
 
 # Lets the bindings resolve while the vehicle section has its own problems: the gains then
 # are wrong, but the load fails anyway and every signal problem is still reported.
@@ -130,7 +129,7 @@ def _factor(value: object, key: str, problems: Problems) -> float | None:
 
 def resolve(
     found: list[SignalEntry],
-    database: Database,
+    database: Layout,
     e2e: E2ESettings,
     problems: Problems,
     *,
@@ -186,7 +185,7 @@ def resolve(
     return tuple(bindings)
 
 
-def _binding(entry: SignalEntry, database: Database, problems: Problems) -> SignalBinding | None:
+def _binding(entry: SignalEntry, database: Layout, problems: Problems) -> SignalBinding | None:
     """Build the binding; a missing unit is taken from the DBC signal where mu_can knows it."""
     unit = entry.unit
     if unit is None:
@@ -215,7 +214,7 @@ def _binding(entry: SignalEntry, database: Database, problems: Problems) -> Sign
     )
 
 
-def _dbc_signal(database: Database, message: str, signal: str) -> Any:
+def _dbc_signal(database: Layout, message: str, signal: str) -> Any:
     """Return the DBC signal, or None if the message or signal does not exist."""
     try:
         return database.get_message_by_name(message).get_signal_by_name(signal)
@@ -224,7 +223,7 @@ def _dbc_signal(database: Database, message: str, signal: str) -> Any:
 
 
 def _place(
-    text: str, entry: SignalEntry, binding: SignalBinding, database: Database
+    text: str, entry: SignalEntry, binding: SignalBinding, database: Layout
 ) -> tuple[str, str, bool]:
     """Place a decoder problem of one binding: return its key path, message, and whether it
     concerns the DBC message as a whole (its multiplexing or E2E declaration).
@@ -234,7 +233,7 @@ def _place(
     """
     where = f"signals.{entry.key}"
     try:
-        message: Message = database.get_message_by_name(binding.message)
+        message: MessageLayout = database.get_message_by_name(binding.message)
     except KeyError:
         return f"{where}.message", text, False
     if binding.signal not in {s.name for s in message.signals}:
@@ -246,7 +245,7 @@ def _place(
     return f"{where}.message", text, True
 
 
-def check_overrides(e2e: E2ESettings, database: Database, problems: Problems) -> None:
+def check_overrides(e2e: E2ESettings, database: Layout, problems: Problems) -> None:
     """Record overrides naming no message, an output message, or one without an E2E header."""
     for name, config in e2e.overrides.items():
         key = f"e2e.overrides.{name}"

@@ -19,11 +19,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cantools.database.can import Database
-
 from mu_can.config import Config, load_config
 from mu_can.config.schema import OUTPUT_MESSAGES
 from mu_can.daemon.reload import Outcome
+from mu_can.decoding.layout import Layout
 from mu_can.errors import ConfigError
 from mu_can.loop.pipeline import Pipeline
 
@@ -31,14 +30,7 @@ from mu_can.loop.pipeline import Pipeline
 def used_messages_only(config: Config) -> Config:
     """``config`` with a database of the bound and the output messages only, ``bus`` a dict."""
     names = {binding.message for binding in config.bindings} | set(OUTPUT_MESSAGES)
-    full = config.database
-    database = Database(
-        messages=[m for m in full.messages if m.name in names],
-        nodes=full.nodes,
-        buses=full.buses,
-        version=full.version,
-        dbc_specifics=full.dbc,
-    )
+    database = Layout(tuple(m for m in config.database.messages if m.name in names))
     return dataclasses.replace(config, database=database, bus=dict(config.bus))
 
 

@@ -7,24 +7,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import cantools
-from cantools.database.can import Database, Message, Node
+from cantools.database.can import Database, Message, Node, Signal
 from cantools.errors import Error as CantoolsError
 
-from mu_can.decoding.dbc_cache import cache_dir, load_cached
+from mu_can.decoding.dbc_cache import load_cached
+from mu_can.decoding.dbc_files import OUTPUT_DBC, REFERENCE_DBC, PathLike, files_to_load
 from mu_can.decoding.errors import DbcError
+from mu_can.decoding.layout import Layout, MessageLayout, SignalLayout
+from mu_can.decoding.layout_cache import cache_dir
 
-PROJECT_DBC_DIR = Path(__file__).parents[1] / "dbc"
-"""The project's own DBC files: ``dbc/`` at the top of the source tree, shipped inside the
-package through the link ``mu_can/dbc``."""
-
-OUTPUT_DBC = PROJECT_DBC_DIR / "mu_can_output.dbc"
-"""mu_can's output messages; always part of the loaded database."""
-
-REFERENCE_DBC = PROJECT_DBC_DIR / "reference_vehicle.dbc"
-"""The reference vehicle of the default configuration."""
-
-PathLike = str | os.PathLike[str]
-
+__all__ = ["OUTPUT_DBC", "REFERENCE_DBC", "database_layout", "load_database", "message_layout"]
 
 def load_database(
     paths: PathLike | Sequence[PathLike], environ: Mapping[str, str] = os.environ
@@ -55,11 +47,7 @@ def load_database(
         A file is missing, unreadable, not parsable, holds no CAN messages, or clashes with an
         earlier one (the output DBC comes first); ``path`` names the file concerned.
     """
-    listed = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
-    files: list[str] = []
-    for path in [OUTPUT_DBC, *listed]:
-        if not any(_same_file(path, seen) for seen in files):
-            files.append(os.fspath(path))
+    files = files_to_load(paths)
 
     messages: list[Message] = []
     nodes: list[Node] = []
@@ -110,14 +98,6 @@ def _parse(path: str) -> Database:
     return cantools.database.load_file(path, strict=True)  # type: ignore[return-value]
 
 
-def _same_file(a: PathLike, b: PathLike) -> bool:
-    """Tell whether two paths name one file (so the output DBC is never loaded twice)."""
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return os.path.abspath(a) == os.path.abspath(b)
-
-
 def _layout(message: Message) -> tuple[object, ...]:
     """Return what makes two definitions of a message interchangeable on the bus."""
     signals = tuple(
@@ -131,3 +111,54 @@ def _format_id(message: Message) -> str:
     """Format a frame ID with its format, e.g. ``0x6A0 standard``."""
     kind = "extended" if message.is_extended_frame else "standard"
     return f"0x{message.frame_id:X} {kind}"
+
+
+def database_layout(database: Database) -> Layout:
+    """The :class:`~mu_can.decoding.layout.Layout` of ``database``: what the pipeline reads."""
+    return Layout(tuple(message_layout(message) for message in database.messages))
+
+
+def message_layout(message: Message) -> MessageLayout:
+    """One cantools message as plain data, its E2E attributes as the DBC gives them."""
+    attributes = message.dbc.attributes if message.dbc is not None else {}
+    profile = attributes.get("E2E_Profile")
+    profile_value = None if profile is None else profile.value
+    if isinstance(profile_value, int):
+        # An enum attribute's value is its choice's index.
+        choices = profile.definition.choices or []
+        if 0 <= profile_value < len(choices):
+            profile_value = choices[profile_value]
+    data_id = attributes.get("E2E_DataID")
+    id_list = attributes.get("E2E_DataIDList")
+    return MessageLayout(
+        name=message.name,
+        frame_id=message.frame_id,
+        is_extended_frame=message.is_extended_frame,
+        length=message.length,
+        is_fd=message.is_fd,
+        cycle_time=message.cycle_time,
+        signals=tuple(_signal_layout(signal) for signal in message.signals),
+        multiplexed=message.is_multiplexed(),
+        e2e_profile=profile_value,
+        e2e_data_id=None if data_id is None else data_id.value,
+        e2e_data_id_list=None if id_list is None else str(id_list.value),
+    )
+
+
+def _signal_layout(signal: Signal) -> SignalLayout:
+    """One signal as plain data."""
+    return SignalLayout(
+        name=signal.name,
+        start=signal.start,
+        length=signal.length,
+        byte_order=signal.byte_order,
+        is_signed=signal.is_signed,
+        is_float=signal.is_float,
+        scale=signal.scale,
+        offset=signal.offset,
+        minimum=signal.minimum,
+        maximum=signal.maximum,
+        unit=signal.unit,
+        is_multiplexer=signal.is_multiplexer,
+        multiplexer_ids=None if signal.multiplexer_ids is None else tuple(signal.multiplexer_ids),
+    )

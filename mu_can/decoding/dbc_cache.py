@@ -15,7 +15,7 @@ import os
 import pickle
 import stat
 import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 
 import cantools
@@ -23,27 +23,6 @@ from cantools.database.can import Database
 
 LAYOUT_VERSION = 1
 """Changes whenever what an entry holds changes, so that older entries are never read."""
-
-_SUBFOLDER = "dbc"
-
-
-def cache_dir(environ: Mapping[str, str]) -> Path | None:
-    """The folder of the parsed DBC files, from the environment; None if none can be named.
-
-    systemd's ``CACHE_DIRECTORY`` (the unit's ``CacheDirectory=``) first, then
-    ``$XDG_CACHE_HOME/mu-can``, then ``~/.cache/mu-can``; a ``dbc`` folder inside.
-    """
-    systemd = environ.get("CACHE_DIRECTORY", "").split(":")[0]
-    if systemd:
-        return Path(systemd) / _SUBFOLDER
-    xdg = environ.get("XDG_CACHE_HOME", "")
-    if xdg and os.path.isabs(xdg):
-        return Path(xdg) / "mu-can" / _SUBFOLDER
-    home = environ.get("HOME", "")
-    if home and os.path.isabs(home):
-        return Path(home) / ".cache" / "mu-can" / _SUBFOLDER
-    return None
-
 
 def load_cached(path: str, parse: Callable[[str], Database], folder: Path | None) -> Database:
     """The database of the DBC file ``path``: from ``folder`` if parsed before, else
@@ -56,7 +35,7 @@ def load_cached(path: str, parse: Callable[[str], Database], folder: Path | None
     parse
         Parses a path; what it raises passes through, and nothing is stored.
     folder
-        The cache (see :func:`cache_dir`); None parses every time.
+        The cache (see :func:`~mu_can.decoding.layout_cache.cache_dir`); None parses every time.
 
     Raises
     ------

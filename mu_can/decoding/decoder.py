@@ -3,9 +3,9 @@
 The decoder is resolved once against the database; the per-frame path then does one dict
 lookup, the DLC / E2E checks and one compiled call that extracts, checks and stores the bound
 signals (:mod:`~mu_can.decoding.compiled_fields`); CAN FD payloads, 64-bit fields and IEEE
-float signals go through :mod:`~mu_can.decoding.extraction` or cantools instead. Frames on IDs that
-are not configured are only counted as ``ignored``. A configured frame is either used or
-rejected for exactly one reason, checked in this order:
+float signals go through :mod:`~mu_can.decoding.extraction` or the layout's general decode.
+Frames on IDs that are not configured are only counted as ``ignored``. A configured frame
+is either used or rejected for exactly one reason, checked in this order:
 
 ``wrong_dlc``
     payload length differs from the DBC's.
@@ -28,13 +28,10 @@ from __future__ import annotations
 import difflib
 import math
 import sys
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
-from cantools.database.can import Database, Message
-from cantools.database.can.signal import Signal as DbcSignal
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
@@ -44,6 +41,7 @@ from mu_can.decoding.bindings import SignalBinding
 from mu_can.decoding.compiled_fields import field_table, store_fields
 from mu_can.decoding.errors import BindingError, E2EConfigError, UnitError
 from mu_can.decoding.extraction import bit_field, extract, frame_fields
+from mu_can.decoding.layout import Layout, MessageLayout, SignalLayout
 from mu_can.estimator.signals import N_SIGNALS, REQUIRED_SIGNALS, Signal
 
 REJECT_REASONS = ("wrong_dlc", "crc", "counter", "nan", "out_of_range")
@@ -104,16 +102,15 @@ class _Frame:
 
     def __init__(
         self,
-        message: Message,
+        message: MessageLayout,
         items: tuple[tuple[str, int, float, float, float], ...],
         protection: e2e_.E2EConfig,
         settings: e2e_.E2ESettings,
         resync_ns: int,
     ) -> None:
-        # With choices off every value is a number, which cantools' annotations cannot say.
-        self.decode = cast(Callable[..., Mapping[str, float]], message.decode_simple)
+        self.decode = message.decode_simple
         fields = [bit_field(message, message.get_signal_by_name(item[0])) for item in items]
-        # The bound signals' bit fields, or None: then cantools decodes the frame.
+        # The bound signals' bit fields, or None: then the message's general decode.
         self.fields = None if None in fields else frame_fields([f for f in fields if f is not None])
         self.values = [0.0] * len(items)
         self.length = message.length
@@ -159,7 +156,7 @@ class SignalDecoder:
 
     def __init__(
         self,
-        database: Database,
+        database: Layout,
         bindings: Iterable[SignalBinding],
         *,
         wheel_radius_m: float,
@@ -306,8 +303,8 @@ class SignalDecoder:
         if len(data) != frame.length:
             counts[_WRONG_DLC] += 1
             return False
-        # A private copy: the CRC library needs a writable buffer, cantools a plain one (not
-        # any memoryview), and the caller may reuse its buffer.
+        # A private copy: the CRC library needs a writable buffer, and the caller may reuse
+        # its buffer.
         payload = frame.scratch
         payload[:] = data
         if frame.crc is not None and not frame.crc(payload):
@@ -435,7 +432,7 @@ def stale_signals(mask: int) -> tuple[Signal, ...]:
     return tuple(s for s in Signal if mask >> s & 1)
 
 
-def _find_message(database: Database, name: str, problems: list[str]) -> Message | None:
+def _find_message(database: Layout, name: str, problems: list[str]) -> MessageLayout | None:
     """Return the message ``name``, or record a problem naming similar ones."""
     try:
         return database.get_message_by_name(name)
@@ -447,7 +444,7 @@ def _find_message(database: Database, name: str, problems: list[str]) -> Message
         return None
 
 
-def _find_signal(message: Message, name: str, problems: list[str]) -> DbcSignal | None:
+def _find_signal(message: MessageLayout, name: str, problems: list[str]) -> SignalLayout | None:
     """Return the signal ``name`` of ``message``, or record a problem listing its signals."""
     try:
         return message.get_signal_by_name(name)
@@ -457,7 +454,7 @@ def _find_signal(message: Message, name: str, problems: list[str]) -> DbcSignal 
         return None
 
 
-def _timeout_s(binding: SignalBinding, message: Message) -> float:
+def _timeout_s(binding: SignalBinding, message: MessageLayout) -> float:
     """Return the binding's timeout, else 3 cycle times of its message, else the default [s]."""
     if binding.timeout_s is not None:
         return float(binding.timeout_s)
@@ -466,7 +463,7 @@ def _timeout_s(binding: SignalBinding, message: Message) -> float:
     return DEFAULT_TIMEOUT_S
 
 
-def _value_range(signal: DbcSignal) -> tuple[float, float]:
+def _value_range(signal: SignalLayout) -> tuple[float, float]:
     """Return the accepted range of the scaled value: DBC [min|max], else what the raw holds."""
     if signal.is_float:
         low, high = -_MAX_FLOAT, _MAX_FLOAT

@@ -29,10 +29,9 @@ from enum import StrEnum
 from functools import partial
 
 import e2e
-from cantools.database.can import Message
-from cantools.database.can.signal import Signal as DbcSignal
 
 from mu_can.decoding.errors import E2EConfigError
+from mu_can.decoding.layout import MessageLayout, SignalLayout
 
 CRC_BITS = frozenset(range(0, 8))
 """Bits (``8 * byte + bit``, bit 0 the LSB) of the CRC: byte 0."""
@@ -114,7 +113,9 @@ class E2ESettings:
             raise E2EConfigError(f"max_delta_counter must be 1..14, not {self.max_delta_counter!r}")
 
 
-def message_e2e(message: Message, overrides: Mapping[str, E2EConfig] | None = None) -> E2EConfig:
+def message_e2e(
+    message: MessageLayout, overrides: Mapping[str, E2EConfig] | None = None
+) -> E2EConfig:
     """Return the E2E protection of ``message``: the override, else its DBC attributes.
 
     Raises
@@ -133,7 +134,7 @@ def message_e2e(message: Message, overrides: Mapping[str, E2EConfig] | None = No
     return config
 
 
-def header_signals(message: Message) -> tuple[str, str]:
+def header_signals(message: MessageLayout) -> tuple[str, str]:
     """Return the names of the CRC and counter signals of an E2E protected message.
 
     Raises
@@ -158,7 +159,7 @@ def header_signals(message: Message) -> tuple[str, str]:
     return crc, counter
 
 
-def signal_bits(signal: DbcSignal) -> frozenset[int]:
+def signal_bits(signal: SignalLayout) -> frozenset[int]:
     """Return the bits a signal occupies, numbered ``8 * byte + bit`` (bit 0 the LSB)."""
     if signal.byte_order == "little_endian":
         return frozenset(range(signal.start, signal.start + signal.length))
@@ -243,28 +244,20 @@ class CounterMonitor:
         return delta <= self._max_delta
 
 
-def _from_attributes(message: Message) -> E2EConfig:
+def _from_attributes(message: MessageLayout) -> E2EConfig:
     """Read ``E2E_Profile`` / ``E2E_DataID`` / ``E2E_DataIDList`` from a DBC message."""
-    attributes = message.dbc.attributes if message.dbc is not None else {}
-    profile_attr = attributes.get("E2E_Profile")
-    if profile_attr is None:
+    if message.e2e_profile is None:
         return UNPROTECTED
-    value = profile_attr.value
-    if isinstance(value, int):
-        choices = profile_attr.definition.choices or []
-        value = choices[value] if 0 <= value < len(choices) else value
     try:
-        profile = E2EProfile(str(value).upper())
+        profile = E2EProfile(str(message.e2e_profile).upper())
         if profile is E2EProfile.P01:
-            data_id = attributes.get("E2E_DataID")
-            if data_id is None:
+            if message.e2e_data_id is None:
                 raise E2EConfigError("Profile 1 needs an E2E_DataID attribute")
-            return E2EConfig(profile, data_id=int(data_id.value))
+            return E2EConfig(profile, data_id=int(message.e2e_data_id))
         if profile is E2EProfile.P02:
-            id_list = attributes.get("E2E_DataIDList")
-            if id_list is None:
+            if message.e2e_data_id_list is None:
                 raise E2EConfigError("Profile 2 needs an E2E_DataIDList attribute")
-            return E2EConfig(profile, data_id_list=bytes.fromhex(str(id_list.value)))
+            return E2EConfig(profile, data_id_list=bytes.fromhex(message.e2e_data_id_list))
     except E2EConfigError as error:
         raise E2EConfigError(f"message {message.name}: {error}") from None
     except ValueError:

@@ -4,7 +4,7 @@ cantools' general decode builds a dict of every signal of a message through seve
 (about 3 us a frame); the decoder needs only its bound signals. For integer signals the value
 is a shift and a mask of the payload read as one integer — little-endian for Intel signals,
 big-endian for Motorola — then the DBC's ``raw * scale + offset``. IEEE float signals and
-anything unusual stay with cantools.
+anything unusual take the message's general decode.
 """
 
 from __future__ import annotations
@@ -12,8 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import NamedTuple
 
-from cantools.database.can import Message
-from cantools.database.can.signal import Signal as DbcSignal
+from mu_can.decoding.layout import BIG_ENDIAN, MessageLayout, SignalLayout
 
 
 class BitField(NamedTuple):
@@ -27,20 +26,14 @@ class BitField(NamedTuple):
     offset: float
 
 
-def bit_field(message: Message, signal: DbcSignal) -> BitField | None:
-    """The bit field of ``signal`` in ``message``, or None where cantools must decode it."""
+def bit_field(message: MessageLayout, signal: SignalLayout) -> BitField | None:
+    """The bit field of ``signal`` in ``message``, or None where the message's general decode
+    must decode it."""
     if signal.is_float or signal.is_multiplexer or signal.multiplexer_ids:
         return None
     length = signal.length
-    if signal.byte_order == "big_endian":
-        # DBC start bit of a Motorola signal is its MSB in "sawtooth" numbering; counted from
-        # the payload's first bit (the MSB of the big-endian integer) it is this position.
-        msb = 8 * (signal.start // 8) + (7 - signal.start % 8)
-        shift = 8 * message.length - msb - length
-        big_endian = True
-    else:
-        shift = signal.start
-        big_endian = False
+    shift = message.signal_shift(signal)
+    big_endian = signal.byte_order == BIG_ENDIAN
     if shift < 0 or shift + length > 8 * message.length:
         return None
     return BitField(

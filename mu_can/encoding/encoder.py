@@ -2,9 +2,10 @@
 frames.
 
 The output messages are mu_can's own (``dbc/mu_can_output.dbc``), so their signal names are
-fixed here. Each send encodes every message with cantools scaling, values clipped to the
-signal's DBC range (NaN is sent as the raw "SNA" all-ones value), sets the message's alive
-counter and then its CRC per the message's E2E profile and data ID.
+fixed here. Each send encodes every message from its layout with the DBC's scaling (cantools'
+bit for bit), values clipped to the signal's DBC range (NaN is sent as the raw "SNA" all-ones
+value), sets the message's alive counter and then its CRC per the message's E2E profile and
+data ID.
 """
 
 from __future__ import annotations
@@ -14,11 +15,11 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from cantools.database.can import Database, Message
 from numpy.typing import ArrayLike
 
 from mu_can.decoding import e2e
 from mu_can.decoding.errors import DbcError, E2EConfigError
+from mu_can.decoding.layout import Layout, MessageLayout
 from mu_can.estimator.levels import L_MU_IN_USE, L_SIZE, N_LEVELS
 from mu_can.vehicle.parameters import WHEELS
 
@@ -65,7 +66,7 @@ class _Output:
         "ranges",
     )
 
-    def __init__(self, message: Message) -> None:
+    def __init__(self, message: MessageLayout) -> None:
         self.message = message
         self.protection = e2e.message_e2e(message)
         protected = self.protection.profile is not e2e.E2EProfile.NONE
@@ -75,7 +76,7 @@ class _Output:
             e2e.header_signals(message) if protected else (None, None)
         )
         self.counter = 0
-        # Every signal needs a value for cantools; ones mu_can does not set stay 0.
+        # Every signal is encoded; ones mu_can does not set stay 0.
         self.values: dict[str, float] = {s.name: 0 for s in message.signals}
         self.ranges = {
             s.name: (
@@ -113,7 +114,7 @@ class EstimateEncoder:
     ----------
     database
         A database holding the output messages (every database from
-        :func:`mu_can.decoding.database.load_database` does).
+        :func:`mu_can.decoding.load_layout` does).
 
     Raises
     ------
@@ -122,7 +123,7 @@ class EstimateEncoder:
         ill-defined.
     """
 
-    def __init__(self, database: Database) -> None:
+    def __init__(self, database: Layout) -> None:
         outputs = []
         for name, signals in (
             (ESTIMATE_MESSAGE, _MU_SIGNALS),

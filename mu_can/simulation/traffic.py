@@ -19,7 +19,9 @@ from cantools.database.can import Database, Message
 
 from mu_can.busio import Frame
 from mu_can.decoding import REFERENCE_DBC, load_database
+from mu_can.decoding.database import message_layout
 from mu_can.decoding.e2e import E2EProfile, header_signals, message_e2e, protect
+from mu_can.decoding.layout import MessageLayout
 from mu_can.simulation.drive import Drive
 from mu_can.simulation.sensor_profile import SensorProfile
 from mu_can.simulation.sensors import Fault, FaultKind, SensorModel, true_signals
@@ -155,7 +157,7 @@ def _check_profile(profile: SensorProfile, messages: Sequence[Message]) -> None:
     E2E counters and CRCs are the protocol's, not signals to flip)."""
     message_names = {m.name for m in messages}
     signal_names = {s.name for m in messages for s in m.signals
-                    if message_e2e(m).profile is E2EProfile.NONE or s.name not in header_signals(m)}
+                    if s.name not in _header(message_layout(m))}
     for name, _ in profile.frame_rates_hz:
         if name not in message_names:
             raise ValueError(f"frame rate: no message {name!r} is sent; "
@@ -179,6 +181,13 @@ def _lost(message: Message, t_ns: np.ndarray, sensors: SensorModel) -> np.ndarra
     return lost
 
 
+def _header(message: MessageLayout) -> tuple[str, ...]:
+    """The E2E CRC and counter signals of ``message``; none if it is unprotected."""
+    if message_e2e(message).profile is E2EProfile.NONE:
+        return ()
+    return header_signals(message)
+
+
 def _dropped(name: str, t_ns: np.ndarray, faults: Sequence[Fault]) -> np.ndarray:
     """Return which frames of message ``name`` a dropout fault suppresses."""
     dropped = np.zeros(t_ns.size, dtype=bool)
@@ -193,8 +202,9 @@ def _encode_message(message: Message, t_ns: np.ndarray, truth: Mapping[str, np.n
                     step_s: float, sensors: SensorModel, settings: TrafficSettings,
                     dropped: np.ndarray) -> list[Frame]:
     """Encode one message at its send times ``t_ns`` [ns from the start]."""
-    protection = message_e2e(message)
-    header = header_signals(message) if protection.profile is not E2EProfile.NONE else ()
+    layout = message_layout(message)
+    protection = message_e2e(layout)
+    header = _header(layout)
     payload_signals = [s for s in message.signals if s.name not in header]
     names = [s.name for s in payload_signals]
     measured = sensors.measure(truth, step_s, message.frame_id, names, t_ns / 1e9)
