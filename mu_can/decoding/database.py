@@ -3,24 +3,19 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import cantools
 from cantools.database.can import Database, Message, Node, Signal
 from cantools.errors import Error as CantoolsError
 
-from mu_can.decoding.dbc_cache import load_cached
 from mu_can.decoding.dbc_files import OUTPUT_DBC, REFERENCE_DBC, PathLike, files_to_load
 from mu_can.decoding.errors import DbcError
 from mu_can.decoding.layout import Layout, MessageLayout, SignalLayout
-from mu_can.decoding.layout_cache import cache_dir
 
 __all__ = ["OUTPUT_DBC", "REFERENCE_DBC", "database_layout", "load_database", "message_layout"]
 
-def load_database(
-    paths: PathLike | Sequence[PathLike], environ: Mapping[str, str] = os.environ
-) -> Database:
+def load_database(paths: PathLike | Sequence[PathLike]) -> Database:
     """Load one or more DBC files, plus :data:`OUTPUT_DBC`, into one database.
 
     Each file is parsed strictly (overlapping signals, signals beyond the frame are errors).
@@ -32,8 +27,6 @@ def load_database(
     ----------
     paths
         A DBC path or a sequence of them (any format cantools reads, by extension).
-    environ
-        Names the cache of parsed files (:func:`~mu_can.decoding.dbc_cache.cache_dir`).
 
     Returns
     -------
@@ -53,9 +46,8 @@ def load_database(
     nodes: list[Node] = []
     by_name: dict[str, tuple[Message, str]] = {}
     by_id: dict[tuple[int, bool], tuple[Message, str]] = {}
-    folder = cache_dir(environ)
     for path in files:
-        db = _load_one(path, folder)
+        db = _load_one(path)
         nodes.extend(node for node in db.nodes if node.name not in {n.name for n in nodes})
         for message in db.messages:
             key = (message.frame_id, message.is_extended_frame)
@@ -74,13 +66,12 @@ def load_database(
     return Database(messages=messages, nodes=nodes, strict=True)
 
 
-def _load_one(path: str, folder: Path | None) -> Database:
-    """Parse one file strictly, or take its parse from ``folder``; every failure a
-    :class:`DbcError`."""
+def _load_one(path: str) -> Database:
+    """Parse one file strictly; every failure a :class:`DbcError`."""
     if not os.path.isfile(path):
         raise DbcError(path, "no such file")
     try:
-        db = load_cached(path, _parse, folder)
+        db = _parse(path)
     except OSError as error:
         raise DbcError(path, f"cannot read: {error.strerror or error}") from error
     except (CantoolsError, ValueError, KeyError) as error:

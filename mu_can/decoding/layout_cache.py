@@ -74,16 +74,15 @@ def load_layout(
         layout = _read(entry)
         if layout is not None:
             return layout
-    return _build(files, entry, key, environ)
+    return _build(files, entry, key)
 
 
-def _build(files: list[str], entry: Path | None, key: str | None,
-           environ: Mapping[str, str]) -> Layout:
+def _build(files: list[str], entry: Path | None, key: str | None) -> Layout:
     """Load ``files`` with cantools; store their layout at ``entry`` if they still hash to
     ``key`` (else the entry would hold another content than its key says)."""
     from mu_can.decoding.database import database_layout, load_database
 
-    layout = database_layout(load_database(files, environ))
+    layout = database_layout(load_database(files))
     if entry is not None and _key(files) == key:
         _write(entry, layout)
     return layout
