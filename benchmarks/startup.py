@@ -11,7 +11,7 @@ on a virtual bus until it sends ``READY=1`` to a notify socket; ``mu-can warm-up
 cache and on a full one; beside each, the least CPU time of the process (user and system),
 which a shared machine disturbs less than the wall time. The kernels' path is the environment's
 (``MU_CAN_KERNELS``; the header names it): with the kernels compiled at install, an empty cache
-compiles only the simulator's, for ``warm-up``. Warm runs share one cache of parsed DBC files,
+compiles only the simulator's, for ``warm-up``. Warm runs share one cache of DBC layouts,
 filled by the first; each cold run starts with an empty one. Python's bytecode cache is always
 written (``PYTHONDONTWRITEBYTECODE`` is dropped), as an install leaves it: without it every
 start would also compile the package's sources, about 0.2 s.

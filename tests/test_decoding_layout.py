@@ -14,10 +14,21 @@ from mu_can.decoding.database import OUTPUT_DBC, REFERENCE_DBC, database_layout
 from mu_can.decoding.layout import Layout
 
 OTHER_STYLE_DBC = Path(__file__).parent / "data" / "dbc" / "other_style.dbc"
+# What the project's DBCs lack: 64-bit IEEE signals of either byte order, whole-number scales
+# written as floats, a float offset on a unit scale.
+ODD_DBC = (
+    'VERSION ""\nNS_ :\nBS_:\nBU_: ECU\nBO_ 1 ODD: 24 ECU\n'
+    ' SG_ A : 0|64@1- (1,0) [0|0] "" Vector__XXX\n'
+    ' SG_ B : 71|64@0- (0.5,1) [0|0] "" Vector__XXX\n'
+    ' SG_ C : 128|12@1- (2.0,-3.0) [0|0] "" Vector__XXX\n'
+    ' SG_ D : 151|20@0+ (1,0.5) [0|0] "" Vector__XXX\n'
+    "SIG_VALTYPE_ 1 A : 2;\nSIG_VALTYPE_ 1 B : 2;\n"
+)
 PAIRS = [
     (message, database_layout(database).get_message_by_name(message.name))
-    for path in (REFERENCE_DBC, OUTPUT_DBC, OTHER_STYLE_DBC)
-    for database in [cantools.database.load_file(path)]
+    for database in [*(cantools.database.load_file(path)
+                       for path in (REFERENCE_DBC, OUTPUT_DBC, OTHER_STYLE_DBC)),
+                     cantools.database.load_string(ODD_DBC)]
     for message in database.messages
 ]
 IDS = [message.name for message, _ in PAIRS]
@@ -50,9 +61,9 @@ def test_encode_is_cantools(message, layout, data):
         low = signal.minimum if signal.minimum is not None else None
         high = signal.maximum if signal.maximum is not None else None
         if signal.is_float:
-            width = 32 if signal.length == 32 else 64
-            values[signal.name] = data.draw(st.floats(low, high, width=width,
-                                                      allow_nan=False), label=signal.name)
+            values[signal.name] = data.draw(st.floats(low, high, width=signal.length,
+                                                      allow_nan=False, allow_infinity=False),
+                                            label=signal.name)
         elif low is not None and high is not None and low < high and _fits(signal, low, high):
             # Any value of the DBC range: the rounding to a raw value is cantools'.
             whole = st.integers(int(low), int(high)).filter(lambda v, a=low, b=high: a <= v <= b)

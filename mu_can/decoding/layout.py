@@ -14,6 +14,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 LITTLE_ENDIAN = "little_endian"
@@ -87,6 +88,12 @@ class MessageLayout:
             return 8 * self.length - msb - signal.length
         return signal.start
 
+    @cached_property
+    def _codecs(self) -> tuple[_Codec, ...]:
+        """Each signal's field and conversion, worked out once (at the first use, so that
+        loading a DBC of thousands of messages costs nothing for the unused ones)."""
+        return tuple(_codec(signal, self.signal_shift(signal)) for signal in self.signals)
+
     def decode_simple(self, data: bytes | bytearray, decode_choices: bool = False
                       ) -> dict[str, int | float]:
         """Every signal's scaled value in ``data`` (of at least :attr:`length` bytes).
@@ -108,16 +115,14 @@ class MessageLayout:
         little = int.from_bytes(payload, "little")
         big = int.from_bytes(payload, "big")
         values: dict[str, int | float] = {}
-        for signal in self.signals:
-            mask = (1 << signal.length) - 1
-            word = big if signal.byte_order == BIG_ENDIAN else little
-            raw: int | float = (word >> self.signal_shift(signal)) & mask
-            if signal.is_float:
-                raw = struct.unpack(">" + _FLOAT_FORMATS[signal.length],
-                                    raw.to_bytes(signal.length // 8, "big"))[0]
-            elif signal.is_signed and raw >> (signal.length - 1):
-                raw -= 1 << signal.length
-            values[signal.name] = _raw_to_scaled(signal, raw)
+        for name, kind, scale, offset, fmt, big_endian, shift, mask, sign_bit, _, _ in (
+                self._codecs):
+            raw: int | float = ((big if big_endian else little) >> shift) & mask
+            if fmt is not None:
+                raw = struct.unpack(fmt, raw.to_bytes(struct.calcsize(fmt), "big"))[0]
+            elif raw & sign_bit:
+                raw -= sign_bit << 1
+            values[name] = raw if kind == _IDENTITY else raw * scale + offset
         return values
 
     def encode(self, data: Mapping[str, int | float], scaling: bool = True,
@@ -137,24 +142,32 @@ class MessageLayout:
         if not scaling:
             raise ValueError(f"message {self.name}: only scaled values")
         little = big = 0
-        for signal in self.signals:
-            raw = _scaled_to_raw(signal, data[signal.name])
-            if signal.is_float:
-                bits = int.from_bytes(struct.pack(">" + _FLOAT_FORMATS[signal.length], raw),
-                                      "big")
+        for name, kind, scale, offset, fmt, big_endian, shift, mask, _, low, high in (
+                self._codecs):
+            value = data[name]
+            # cantools' conversions, by kind: none, whole numbers (exact where the division
+            # is), or linear.
+            if kind == _IDENTITY:
+                raw = value
+            elif kind == _INTEGER:
+                raw = value - offset
+                quotient, remainder = divmod(raw, scale)
+                raw = quotient if remainder == 0 else raw / scale
             else:
-                bits = int(raw)
-                low = -(1 << (signal.length - 1)) if signal.is_signed else 0
-                if not low <= bits < low + (1 << signal.length):
+                raw = (value - offset) / scale
+            if fmt is not None:
+                bits = int.from_bytes(struct.pack(fmt, raw), "big")
+            else:
+                bits = round(raw)
+                if not low <= bits <= high:
                     raise ValueError(
-                        f"message {self.name}: {signal.name} raw {bits} does not fit "
-                        f"{signal.length} bits"
+                        f"message {self.name}: {name} raw {bits} does not fit its field"
                     )
-                bits &= (1 << signal.length) - 1
-            if signal.byte_order == BIG_ENDIAN:
-                big |= bits << self.signal_shift(signal)
+                bits &= mask
+            if big_endian:
+                big |= bits << shift
             else:
-                little |= bits << signal.start
+                little |= bits << shift
         length = self.length
         return (little | int.from_bytes(big.to_bytes(length, "big"), "little")).to_bytes(
             length, "little"
@@ -204,34 +217,25 @@ def _message_json(message: MessageLayout) -> dict[str, Any]:
     return {**values, "signals": signals}
 
 
-def _integer_scaling(signal: SignalLayout) -> tuple[int, int] | None:
-    """Scale and offset as ints where cantools scales in integers (both whole, raw integer)."""
-    if signal.is_float or not (float(signal.scale).is_integer()
-                               and float(signal.offset).is_integer()):
-        return None
-    return int(signal.scale), int(signal.offset)
+_IDENTITY, _INTEGER, _LINEAR = range(3)
+
+_Codec = tuple[str, int, Any, Any, str | None, bool, int, int, int, int, int]
+"""name, conversion kind, scale, offset, IEEE format (None for integers), big-endian, shift,
+mask, sign bit (0 unsigned), lowest and highest raw value."""
 
 
-def _raw_to_scaled(signal: SignalLayout, raw: int | float) -> int | float:
-    """cantools' scaled value of a raw one: by its conversion, which the scaling's type picks."""
-    if signal.scale == 1 and signal.offset == 0:
-        return raw
-    integer = _integer_scaling(signal)
-    if integer is not None:
-        return raw * integer[0] + integer[1]
-    return raw * signal.scale + signal.offset
-
-
-def _scaled_to_raw(signal: SignalLayout, value: int | float) -> int | float:
-    """cantools' raw value of a scaled one, by the same conversion."""
-    if signal.scale == 1 and signal.offset == 0:
-        raw = value
-    elif (integer := _integer_scaling(signal)) is not None:
-        # As cantools' integer conversion: exact where the division is.
-        scale, offset = integer
-        raw = value - offset
-        quotient, remainder = divmod(raw, scale)
-        raw = quotient if remainder == 0 else raw / scale
+def _codec(signal: SignalLayout, shift: int) -> _Codec:
+    """The :data:`_Codec` of ``signal`` at ``shift``, by cantools' choice of conversion: none
+    for scale 1 and offset 0, in integers where both are whole (the raw being an integer)."""
+    scale, offset = signal.scale, signal.offset
+    if scale == 1 and offset == 0:
+        kind = _IDENTITY
+    elif not signal.is_float and float(scale).is_integer() and float(offset).is_integer():
+        kind, scale, offset = _INTEGER, int(scale), int(offset)
     else:
-        raw = (value - signal.offset) / signal.scale
-    return raw if signal.is_float else round(raw)
+        kind = _LINEAR
+    fmt = ">" + _FLOAT_FORMATS[signal.length] if signal.is_float else None
+    sign_bit = 1 << (signal.length - 1) if signal.is_signed else 0
+    low = -sign_bit
+    return (signal.name, kind, scale, offset, fmt, signal.byte_order == BIG_ENDIAN, shift,
+            (1 << signal.length) - 1, sign_bit, low, low + (1 << signal.length) - 1)
