@@ -31,7 +31,7 @@ _SUFFIX = ".layout.json"
 _SUBFOLDER = "dbc"
 
 def cache_dir(environ: Mapping[str, str]) -> Path | None:
-    """The folder of the parsed DBC files, from the environment; None if none can be named.
+    """The folder of the DBC layouts, from the environment; None if none can be named.
 
     systemd's ``CACHE_DIRECTORY`` (the unit's ``CacheDirectory=``) first, then
     ``$XDG_CACHE_HOME/mu-can``, then ``~/.cache/mu-can``; a ``dbc`` folder inside.
