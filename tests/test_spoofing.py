@@ -7,6 +7,7 @@ import numpy as np
 from mu_can.busio import Frame
 from mu_can.config import load_config
 from mu_can.decoding import REFERENCE_DBC, load_database
+from mu_can.decoding.database import message_layout
 from mu_can.decoding.e2e import message_e2e, protect
 from mu_can.estimator.status import Status
 from mu_can.loop.pipeline import Pipeline
@@ -36,7 +37,7 @@ def imu_frame(t_ns: int, counter: int, yaw_rate_degps: float) -> Frame:
     """An IMU frame another sender would put on the bus, correctly protected."""
     values = {signal.name: 0 for signal in IMU.signals} | {"YAW_RATE": yaw_rate_degps}
     data = bytearray(IMU.encode(values, strict=False))
-    protect(message_e2e(IMU), data, counter)
+    protect(message_e2e(message_layout(IMU)), data, counter)
     return Frame(t_ns, IMU.frame_id, False, bytes(data), False, False, False, "can0")
 
 
