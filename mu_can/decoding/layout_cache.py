@@ -18,7 +18,7 @@ import os
 import stat
 import tempfile
 from collections.abc import Mapping, Sequence
-from importlib.metadata import PackageNotFoundError, version
+from importlib.util import find_spec
 from pathlib import Path
 
 from mu_can.decoding.dbc_files import PathLike, files_to_load
@@ -90,12 +90,8 @@ def _build(files: list[str], entry: Path | None, key: str | None) -> Layout:
 
 def _key(files: Sequence[str]) -> str | None:
     """The entry's name for ``files``; None if one cannot be read (loading reports it)."""
-    try:
-        cantools_version = version("cantools")
-    except PackageNotFoundError:
-        cantools_version = "unknown"
     digest = hashlib.sha256()
-    digest.update(f"mu_can layout {LAYOUT_VERSION}\0{cantools_version}\0".encode())
+    digest.update(f"mu_can layout {LAYOUT_VERSION}\0{_cantools_version()}\0".encode())
     try:
         for path in files:
             content = Path(path).read_bytes()
@@ -104,6 +100,22 @@ def _key(files: Sequence[str]) -> str | None:
     except OSError:
         return None
     return digest.hexdigest()
+
+
+def _cantools_version() -> str:
+    """cantools' installed version without importing it (0.3 s with python-can) or
+    importlib.metadata (30 ms): the name of its dist-info folder beside the package
+    (``cantools-45.1.0.dist-info``); importlib.metadata only where that is not one folder."""
+    spec = find_spec("cantools")
+    if spec is None or spec.origin is None:
+        return "absent"  # loading reports it
+    prefix, suffix = "cantools-", ".dist-info"
+    found = [p.name for p in Path(spec.origin).parents[1].glob(f"{prefix}*{suffix}")]
+    if len(found) == 1:
+        return found[0][len(prefix) : -len(suffix)]
+    from importlib.metadata import version
+
+    return version("cantools")
 
 
 def _read(entry: Path) -> Layout | None:
