@@ -119,3 +119,11 @@ def test_the_cache_folder_follows_systemd_then_xdg_then_home():
     assert cache_dir({"XDG_CACHE_HOME": "relative", "HOME": "/h"}) == Path(
         "/h/.cache/mu-can/dbc")
     assert cache_dir({}) is None
+
+
+def test_the_key_names_the_installed_cantools():
+    import cantools
+
+    from mu_can.decoding.layout_cache import _cantools_version
+
+    assert _cantools_version() == cantools.__version__
