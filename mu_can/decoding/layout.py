@@ -1,6 +1,6 @@
 """The messages of the loaded DBC files as plain data: what the pipeline decodes and encodes by.
 
-A replay's start-up is mostly imports, and cantools' costs about 0.3 s (it imports all of
+A replay's start-up is mostly imports, and cantools' costs about 0.25 s (it imports all of
 python-can). The pipeline needs of a DBC only where each signal sits and how it scales, so
 that is held here as plain values, built from cantools once and cached as JSON (see
 :mod:`~mu_can.decoding.layout_cache`). The attribute names are cantools' own, so code reading
@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
-LITTLE_ENDIAN = "little_endian"
 BIG_ENDIAN = "big_endian"
 
 _FLOAT_FORMATS = {32: "f", 64: "d"}
