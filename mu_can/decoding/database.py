@@ -3,32 +3,19 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import cantools
-from cantools.database.can import Database, Message, Node
+from cantools.database.can import Database, Message, Node, Signal
 from cantools.errors import Error as CantoolsError
 
-from mu_can.decoding.dbc_cache import cache_dir, load_cached
+from mu_can.decoding.dbc_files import OUTPUT_DBC, REFERENCE_DBC, PathLike, files_to_load
 from mu_can.decoding.errors import DbcError
+from mu_can.decoding.layout import Layout, MessageLayout, SignalLayout
 
-PROJECT_DBC_DIR = Path(__file__).parents[1] / "dbc"
-"""The project's own DBC files: ``dbc/`` at the top of the source tree, shipped inside the
-package through the link ``mu_can/dbc``."""
+__all__ = ["OUTPUT_DBC", "REFERENCE_DBC", "database_layout", "load_database", "message_layout"]
 
-OUTPUT_DBC = PROJECT_DBC_DIR / "mu_can_output.dbc"
-"""mu_can's output messages; always part of the loaded database."""
-
-REFERENCE_DBC = PROJECT_DBC_DIR / "reference_vehicle.dbc"
-"""The reference vehicle of the default configuration."""
-
-PathLike = str | os.PathLike[str]
-
-
-def load_database(
-    paths: PathLike | Sequence[PathLike], environ: Mapping[str, str] = os.environ
-) -> Database:
+def load_database(paths: PathLike | Sequence[PathLike]) -> Database:
     """Load one or more DBC files, plus :data:`OUTPUT_DBC`, into one database.
 
     Each file is parsed strictly (overlapping signals, signals beyond the frame are errors).
@@ -40,8 +27,6 @@ def load_database(
     ----------
     paths
         A DBC path or a sequence of them (any format cantools reads, by extension).
-    environ
-        Names the cache of parsed files (:func:`~mu_can.decoding.dbc_cache.cache_dir`).
 
     Returns
     -------
@@ -55,19 +40,14 @@ def load_database(
         A file is missing, unreadable, not parsable, holds no CAN messages, or clashes with an
         earlier one (the output DBC comes first); ``path`` names the file concerned.
     """
-    listed = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
-    files: list[str] = []
-    for path in [OUTPUT_DBC, *listed]:
-        if not any(_same_file(path, seen) for seen in files):
-            files.append(os.fspath(path))
+    files = files_to_load(paths)
 
     messages: list[Message] = []
     nodes: list[Node] = []
     by_name: dict[str, tuple[Message, str]] = {}
     by_id: dict[tuple[int, bool], tuple[Message, str]] = {}
-    folder = cache_dir(environ)
     for path in files:
-        db = _load_one(path, folder)
+        db = _load_one(path)
         nodes.extend(node for node in db.nodes if node.name not in {n.name for n in nodes})
         for message in db.messages:
             key = (message.frame_id, message.is_extended_frame)
@@ -86,13 +66,12 @@ def load_database(
     return Database(messages=messages, nodes=nodes, strict=True)
 
 
-def _load_one(path: str, folder: Path | None) -> Database:
-    """Parse one file strictly, or take its parse from ``folder``; every failure a
-    :class:`DbcError`."""
+def _load_one(path: str) -> Database:
+    """Parse one file strictly; every failure a :class:`DbcError`."""
     if not os.path.isfile(path):
         raise DbcError(path, "no such file")
     try:
-        db = load_cached(path, _parse, folder)
+        db = _parse(path)
     except OSError as error:
         raise DbcError(path, f"cannot read: {error.strerror or error}") from error
     except (CantoolsError, ValueError, KeyError) as error:
@@ -110,14 +89,6 @@ def _parse(path: str) -> Database:
     return cantools.database.load_file(path, strict=True)  # type: ignore[return-value]
 
 
-def _same_file(a: PathLike, b: PathLike) -> bool:
-    """Tell whether two paths name one file (so the output DBC is never loaded twice)."""
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return os.path.abspath(a) == os.path.abspath(b)
-
-
 def _layout(message: Message) -> tuple[object, ...]:
     """Return what makes two definitions of a message interchangeable on the bus."""
     signals = tuple(
@@ -131,3 +102,54 @@ def _format_id(message: Message) -> str:
     """Format a frame ID with its format, e.g. ``0x6A0 standard``."""
     kind = "extended" if message.is_extended_frame else "standard"
     return f"0x{message.frame_id:X} {kind}"
+
+
+def database_layout(database: Database) -> Layout:
+    """The :class:`~mu_can.decoding.layout.Layout` of ``database``: what the pipeline reads."""
+    return Layout(tuple(message_layout(message) for message in database.messages))
+
+
+def message_layout(message: Message) -> MessageLayout:
+    """One cantools message as plain data, its E2E attributes as the DBC gives them."""
+    attributes = message.dbc.attributes if message.dbc is not None else {}
+    profile = attributes.get("E2E_Profile")
+    profile_value = None if profile is None else profile.value
+    if isinstance(profile_value, int):
+        # An enum attribute's value is its choice's index.
+        choices = profile.definition.choices or []
+        if 0 <= profile_value < len(choices):
+            profile_value = choices[profile_value]
+    data_id = attributes.get("E2E_DataID")
+    id_list = attributes.get("E2E_DataIDList")
+    return MessageLayout(
+        name=message.name,
+        frame_id=message.frame_id,
+        is_extended_frame=message.is_extended_frame,
+        length=message.length,
+        is_fd=message.is_fd,
+        cycle_time=message.cycle_time,
+        signals=tuple(_signal_layout(signal) for signal in message.signals),
+        multiplexed=message.is_multiplexed(),
+        e2e_profile=profile_value,
+        e2e_data_id=None if data_id is None else data_id.value,
+        e2e_data_id_list=None if id_list is None else str(id_list.value),
+    )
+
+
+def _signal_layout(signal: Signal) -> SignalLayout:
+    """One signal as plain data."""
+    return SignalLayout(
+        name=signal.name,
+        start=signal.start,
+        length=signal.length,
+        byte_order=signal.byte_order,
+        is_signed=signal.is_signed,
+        is_float=signal.is_float,
+        scale=signal.scale,
+        offset=signal.offset,
+        minimum=signal.minimum,
+        maximum=signal.maximum,
+        unit=signal.unit,
+        is_multiplexer=signal.is_multiplexer,
+        multiplexer_ids=None if signal.multiplexer_ids is None else tuple(signal.multiplexer_ids),
+    )
