@@ -125,7 +125,7 @@ def test_a_consumer_of_the_16_bit_status_still_reads_its_bits(tmp_path) -> None:
         "MU_STATUS : 16|32@1+ (1,0) [0|4294967295]", "MU_STATUS : 16|16@1+ (1,0) [0|65535]")
     old = cantools.database.load_string(old_text, strict=False)
     status = int(Status.ROAD_SLOPE | Status.SIGN_SUSPECT | Status.NOT_EXCITED_FL)
-    frame = EstimateEncoder(DB).encode(np.zeros(4), np.zeros(4), status, True, LEVELS)[2]
+    frame = EstimateEncoder(LAYOUT).encode(np.zeros(4), np.zeros(4), status, True, LEVELS)[2]
     assert len(frame.data) == 6
     assert DB.decode_message(0x6A2, frame.data)["MU_STATUS"] == status
     assert old.decode_message(0x6A2, frame.data[:4])["MU_STATUS"] == status & 0xFFFF
