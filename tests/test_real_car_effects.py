@@ -153,9 +153,6 @@ XFAIL: dict[tuple[str, str], str] = {
         "fr mu+2std<0.6 at low use 7.5%: the flag is raised, the wheel still learns"),
     ("radius_6%", "paper_dry"): (
         "fr mu+2std<0.6 at low use 16.9%: the flag is raised, the wheel still learns"),
-    ("steer_compliance", "paper_dry"): (
-        "fl fr mu+2std<0.6 at low use 0.2/23.2%; front confidently wrong 4.3%; front "
-        "mu+2std<0.6 at low use 32.5%"),
     ("flipped_YAW_RATE", "paper_dry"): (
         "every wheel and level mu+2std<0.6 at low use 9.1-9.5%; road confidently wrong 0.9%"),
     ("flipped_STEER_ANGLE", "paper_dry"): (

@@ -52,6 +52,7 @@ from mu_can.estimator.settings import (
 )
 from mu_can.estimator.signals import Signal
 from mu_can.estimator.status import Status
+from mu_can.estimator.steer_compliance import add_compliance_uncertainty, road_wheel_angle
 from mu_can.estimator.vehicle_speed import (
     BRAKING_MPS2,
     V_LAST_T,
@@ -308,7 +309,7 @@ def condition_step(
     u[U_VX] = vx
     u[U_VY] = vy
     u[U_YAW_RATE] = yaw_rate
-    u[U_ROAD_WHEEL_ANGLE] = centre[_DELTA]
+    u[U_ROAD_WHEEL_ANGLE] = road_wheel_angle(p, centre[_DELTA], ay)
     for w in range(4):
         u[U_WHEEL_SPEED + w] = centre[w]
     fz = vertical_loads(p, ax, ay)
@@ -333,6 +334,7 @@ def condition_step(
         # v_x rides on the speed signal, and on the error of its learnt scale
         speed_var += calibration[K_VARIANCE + SPEED_FACTOR] * vx * vx
     _add_speed_uncertainty(x, p, u, normalised, vy_index, speed_var, point_work, z_work, r_cov)
+    add_compliance_uncertainty(x, p, u, normalised, vy_index, ay, point_work, z_work, r_cov)
     if vy_index >= 0:
         # lateral kinematics: v_y' = a_y - r v_x - g sin(phi) cos(theta), the bank (with the
         # a_y offset) as its filter has it, its uncertainty on v_y's random walk

@@ -1,0 +1,81 @@
+"""The steering's compliance as an input uncertainty of the measurement.
+
+The steering-angle sensor reads the angle the rack commands; the road wheels give way under
+their lateral force (kingpin offset, bushings, column torsion) by ``c_s F_y,front``. The model
+reads the commanded angle, so near the limit it sees a front slip angle too large for the force
+the car shows, and reads that as low friction. ``c_s`` is not on a spec sheet, so the step
+takes a typical compliance off the angle it reads (:func:`road_wheel_angle`) and carries the
+rest as an error of the angle input with a std growing with the front axle's force,
+``COMPLIANCE_STD_RAD_PER_N |F_y,front|``, added to R through the model's sensitivity to the angle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mu_can import lazy_numba as numba
+from mu_can.vehicle.kernels import U_ROAD_WHEEL_ANGLE, measure_points
+from mu_can.vehicle.parameters import P_CG_TO_FRONT, P_CG_TO_REAR, P_MASS
+
+COMPLIANCE_MEAN_RAD_PER_N = math.radians(0.075) / 1000.0
+"""The compliance taken as typical [rad/N]: production racks give 0-0.15 deg per kN of front
+force."""
+COMPLIANCE_STD_RAD_PER_N = math.radians(0.15) / 1000.0
+"""The std of a car's compliance about the typical one [rad/N]: twice the half-range, as the
+error is a bias the filter cannot average away."""
+
+_STEP_RAD = 1e-3
+"""The central difference's step on the angle [rad]: well inside a tyre's linear range."""
+
+
+@numba.njit(cache=True, nogil=True)
+def front_lateral_force(p: NDArray[np.float64], ay_mps2: float) -> float:
+    """The front axle's share of the car's lateral force [N], ``m a_y l_r / L`` (steady
+    cornering: the yaw moment balances)."""
+    wheelbase = p[P_CG_TO_FRONT] + p[P_CG_TO_REAR]
+    return p[P_MASS] * ay_mps2 * p[P_CG_TO_REAR] / wheelbase
+
+
+@numba.njit(cache=True, nogil=True)
+def road_wheel_angle(p: NDArray[np.float64], commanded_rad: float, ay_mps2: float) -> float:
+    """The road wheels' angle [rad]: the ``commanded_rad`` one less the typical compliance
+    under the front axle's force at the measured ``ay_mps2``."""
+    return commanded_rad - COMPLIANCE_MEAN_RAD_PER_N * front_lateral_force(p, ay_mps2)
+
+
+@numba.njit(cache=True, nogil=True)
+def add_compliance_uncertainty(
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    u: NDArray[np.float64],
+    normalised: bool,
+    vy_index: int,
+    ay_mps2: float,
+    point: NDArray[np.float64],
+    z_work: NDArray[np.float64],
+    r_cov: NDArray[np.float64],
+) -> None:
+    """R += var(delta) J J^T with J = dz / d delta at ``x``, var(delta) the compliance's
+    (module docstring) at the measured ``ay_mps2``; ``point`` (2, n) and ``z_work`` (2, 3)
+    are scratch."""
+    std = COMPLIANCE_STD_RAD_PER_N * front_lateral_force(p, ay_mps2)
+    variance = std * std
+    if variance == 0.0:
+        return
+    for k in range(2):
+        for i in range(x.shape[0]):
+            point[k, i] = x[i]
+    delta = u[U_ROAD_WHEEL_ANGLE]
+    u[U_ROAD_WHEEL_ANGLE] = delta + _STEP_RAD
+    measure_points(point[:1], p, u, normalised, vy_index, z_work[:1])
+    u[U_ROAD_WHEEL_ANGLE] = delta - _STEP_RAD
+    measure_points(point[1:], p, u, normalised, vy_index, z_work[1:])
+    u[U_ROAD_WHEEL_ANGLE] = delta
+    for i in range(3):
+        z_work[0, i] = (z_work[0, i] - z_work[1, i]) / (2.0 * _STEP_RAD)
+    for i in range(3):
+        for j in range(3):
+            r_cov[i, j] += variance * z_work[0, i] * z_work[0, j]
