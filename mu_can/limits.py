@@ -141,6 +141,8 @@ ESTIMATOR = {
     "accel_x_offset_time_s": Limit(0, 600, "s", "a_x offset averaging; 0: not learnt"),
     "yaw_acceleration_model_error_radps2": Limit(0.001, 10, "rad/s^2",
                                                  "yaw-acceleration row's model error"),
+    "steer_compliance_deg_per_kn": Limit(0, 2, "deg/kN", "steering compliance taken off"),
+    "steer_compliance_std_deg_per_kn": Limit(0, 2, "deg/kN", "steering compliance's std"),
     "yaw_acceleration_window_s": Limit(0.01, 1, "s", "yaw-rate derivative window"),
     "min_speed_mps": Limit(0.5, 20, "m/s", "speed below which nothing is learnt"),
     "wheel_speed_noise_mps": Limit(0.001, 5, "m/s", "wheel-speed noise"),

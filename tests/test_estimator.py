@@ -25,9 +25,11 @@ TYRE = TyreParameters(stiffness_std=0.0, shape_error_share=0.0)
 # the faster random walk of the first tuning: the EKF, whose Jacobian vanishes wherever the
 # estimate puts a tyre in Dugoff's linear range, converges only with it.
 # The own model's wheels roll on the nominal radii, and its sine steers never drive
-# straight: there the calibration's prior uncertainty would stay in every slip.
+# straight: there the calibration's prior uncertainty would stay in every slip. Its steering
+# gives way to no force.
 OWN_MODEL = {"accel_noise_mps2": 0.3, "yaw_acceleration_model_error_radps2": 0.3,
-             "mu_common_rate_per_s": 0.02, "wheel_radius_std": 0.0}
+             "mu_common_rate_per_s": 0.02, "wheel_radius_std": 0.0,
+             "steer_compliance_deg_per_kn": 0.0, "steer_compliance_std_deg_per_kn": 0.0}
 
 
 def run(estimator, mu, duration_s, steer, **kwargs):

@@ -309,7 +309,7 @@ def condition_step(
     u[U_VX] = vx
     u[U_VY] = vy
     u[U_YAW_RATE] = yaw_rate
-    u[U_ROAD_WHEEL_ANGLE] = road_wheel_angle(p, centre[_DELTA], ay)
+    u[U_ROAD_WHEEL_ANGLE] = road_wheel_angle(c, p, centre[_DELTA], ay)
     for w in range(4):
         u[U_WHEEL_SPEED + w] = centre[w]
     fz = vertical_loads(p, ax, ay)
@@ -334,7 +334,8 @@ def condition_step(
         # v_x rides on the speed signal, and on the error of its learnt scale
         speed_var += calibration[K_VARIANCE + SPEED_FACTOR] * vx * vx
     _add_speed_uncertainty(x, p, u, normalised, vy_index, speed_var, point_work, z_work, r_cov)
-    add_compliance_uncertainty(x, p, u, normalised, vy_index, ay, point_work, z_work, r_cov)
+    add_compliance_uncertainty(c, x, p, u, normalised, vy_index, ay, point_work, z_work,
+                               r_cov)
     if vy_index >= 0:
         # lateral kinematics: v_y' = a_y - r v_x - g sin(phi) cos(theta), the bank (with the
         # a_y offset) as its filter has it, its uncertainty on v_y's random walk

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -49,7 +50,9 @@ C_STIFFNESS_VAR = 31  # prior variance of each log-stiffness factor, 0: stiffnes
 C_STIFFNESS_RATE = 32  # variance growth of each factor per second
 C_STIFFNESS_BOUND = 33  # bound of each log factor
 C_SHAPE_ERROR_SHARE = 34  # the force shape's one-sigma error, per mu
-C_SIZE = 35
+C_STEER_COMPLIANCE = 35  # typical road-wheel angle given way per front lateral force [rad/N]
+C_STEER_COMPLIANCE_STD = 36  # the std of a car's compliance about it [rad/N]
+C_SIZE = 37
 
 _DRIVEN_AXLE_CODE = {"front": 0.0, "rear": 1.0, "all": 2.0}
 
@@ -103,6 +106,11 @@ class EstimatorSettings:
     0.03 m/s^2 over a 5 s stop is 0.15 m/s, a slip of 3 % at 5 m/s. 0 also stops the faster
     grade estimate (:mod:`~mu_can.estimator.road_slope`), which learns the same excess."""
     yaw_acceleration_model_error_radps2: float = 0.6
+    steer_compliance_deg_per_kn: float = 0.075
+    """Road-wheel angle the steering gives way by per kN of front lateral force, taken off
+    the angle read: production racks give 0-0.15."""
+    steer_compliance_std_deg_per_kn: float = 0.15
+    """Its std, carried in R: the error is a bias the filter cannot average away."""
     yaw_acceleration_window_s: float = 0.08
     """Length of the centred least-squares derivative of yaw rate; inputs lag by half of it."""
     min_speed_mps: float = 3.0
@@ -251,6 +259,8 @@ def pack_settings(
     c[C_STIFFNESS_VAR] = 0.0
     c[C_STIFFNESS_RATE] = settings.stiffness_rate_per_s
     c[C_SHAPE_ERROR_SHARE] = 0.0
+    c[C_STEER_COMPLIANCE] = math.radians(settings.steer_compliance_deg_per_kn) / 1000.0
+    c[C_STEER_COMPLIANCE_STD] = math.radians(settings.steer_compliance_std_deg_per_kn) / 1000.0
     # The factors are scalar Kalman filters: a qualifying step's ratio has the variance that
     # brings the prior's down to a hundredth in wheel_calibration_time_s (one tenth of the
     # std), and the process noise lets it drift by that tenth over the same time.

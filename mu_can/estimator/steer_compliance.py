@@ -1,31 +1,23 @@
-"""The steering's compliance as an input uncertainty of the measurement.
+"""The steering's compliance as an input of the measurement, and its uncertainty.
 
 The steering-angle sensor reads the angle the rack commands; the road wheels give way under
-their lateral force (kingpin offset, bushings, column torsion) by ``c_s F_y,front``. The model
-reads the commanded angle, so near the limit it sees a front slip angle too large for the force
-the car shows, and reads that as low friction. ``c_s`` is not on a spec sheet, so the step
-takes a typical compliance off the angle it reads (:func:`road_wheel_angle`) and carries the
-rest as an error of the angle input with a std growing with the front axle's force,
-``COMPLIANCE_STD_RAD_PER_N |F_y,front|``, added to R through the model's sensitivity to the angle.
+their lateral force (kingpin offset, bushings, column torsion) by ``c_s F_y,front``. Read as
+commanded, the angle makes the front slip look too large near the limit for the force the car
+shows, and that reads as low friction. ``c_s`` is not on a spec sheet: the step takes the
+settings' typical compliance off the angle (:func:`road_wheel_angle`) and carries a car's
+departure from it as an error of the angle input, its std growing with the front axle's force,
+added to R through the model's sensitivity to the angle (:func:`add_compliance_uncertainty`).
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
+from mu_can.estimator.settings import C_STEER_COMPLIANCE, C_STEER_COMPLIANCE_STD
 from mu_can.vehicle.kernels import U_ROAD_WHEEL_ANGLE, measure_points
 from mu_can.vehicle.parameters import P_CG_TO_FRONT, P_CG_TO_REAR, P_MASS
-
-COMPLIANCE_MEAN_RAD_PER_N = math.radians(0.075) / 1000.0
-"""The compliance taken as typical [rad/N]: production racks give 0-0.15 deg per kN of front
-force."""
-COMPLIANCE_STD_RAD_PER_N = math.radians(0.15) / 1000.0
-"""The std of a car's compliance about the typical one [rad/N]: twice the half-range, as the
-error is a bias the filter cannot average away."""
 
 _STEP_RAD = 1e-3
 """The central difference's step on the angle [rad]: well inside a tyre's linear range."""
@@ -40,14 +32,17 @@ def front_lateral_force(p: NDArray[np.float64], ay_mps2: float) -> float:
 
 
 @numba.njit(cache=True, nogil=True)
-def road_wheel_angle(p: NDArray[np.float64], commanded_rad: float, ay_mps2: float) -> float:
+def road_wheel_angle(
+    c: NDArray[np.float64], p: NDArray[np.float64], commanded_rad: float, ay_mps2: float
+) -> float:
     """The road wheels' angle [rad]: the ``commanded_rad`` one less the typical compliance
     under the front axle's force at the measured ``ay_mps2``."""
-    return commanded_rad - COMPLIANCE_MEAN_RAD_PER_N * front_lateral_force(p, ay_mps2)
+    return commanded_rad - c[C_STEER_COMPLIANCE] * front_lateral_force(p, ay_mps2)
 
 
 @numba.njit(cache=True, nogil=True)
 def add_compliance_uncertainty(
+    c: NDArray[np.float64],
     x: NDArray[np.float64],
     p: NDArray[np.float64],
     u: NDArray[np.float64],
@@ -61,7 +56,7 @@ def add_compliance_uncertainty(
     """R += var(delta) J J^T with J = dz / d delta at ``x``, var(delta) the compliance's
     (module docstring) at the measured ``ay_mps2``; ``point`` (2, n) and ``z_work`` (2, 3)
     are scratch."""
-    std = COMPLIANCE_STD_RAD_PER_N * front_lateral_force(p, ay_mps2)
+    std = c[C_STEER_COMPLIANCE_STD] * front_lateral_force(p, ay_mps2)
     variance = std * std
     if variance == 0.0:
         return
