@@ -27,10 +27,11 @@ VEHICLE = VehicleParameters()
 # the own model's tyre, stiffness and shape exactly (as in test_estimator)
 TYRE = TyreParameters(stiffness_std=0.0, shape_error_share=0.0)
 # noise-free own-model drives: R at sensor level (as in test_estimator)
-# nominal radii and no straight running: no calibration (as in test_estimator)
+# nominal radii and no straight running: no calibration; no compliance (as in test_estimator)
 OWN_MODEL = {"model": "auto", "accel_noise_mps2": 0.3,
              "yaw_acceleration_model_error_radps2": 0.3, "mu_common_rate_per_s": 0.02,
-             "wheel_radius_std": 0.0}
+             "wheel_radius_std": 0.0, "steer_compliance_deg_per_kn": 0.0,
+             "steer_compliance_std_deg_per_kn": 0.0}
 
 
 def run(normalised: bool, mu: float, steer_amplitude_rad: float) -> MultipleModelEstimator:
