@@ -101,8 +101,8 @@ filter:                            # the estimator's tuning; every other key as 
 #   accel_x_offset_time_s: 10.0        # straight unbraked running the a_x offset of the v_x
 #                                      # integration averages over; 0: not learnt
 #   yaw_acceleration_model_error_radps2: 0.6
-#   steer_compliance_deg_per_kn: 0.075   # road-wheel angle given way per kN of front force
-#   steer_compliance_std_deg_per_kn: 0.15
+#   steer_compliance_deg_per_kn: 0.0   # road-wheel angle given way per kN of front force
+#   steer_compliance_std_deg_per_kn: 1.2
 #   yaw_acceleration_window_s: 0.08    # centred derivative of yaw rate; inputs lag by half
 #   min_speed_mps: 3.0
 #   wheel_speed_noise_mps: 0.05

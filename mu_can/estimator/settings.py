@@ -106,11 +106,14 @@ class EstimatorSettings:
     0.03 m/s^2 over a 5 s stop is 0.15 m/s, a slip of 3 % at 5 m/s. 0 also stops the faster
     grade estimate (:mod:`~mu_can.estimator.road_slope`), which learns the same excess."""
     yaw_acceleration_model_error_radps2: float = 0.6
-    steer_compliance_deg_per_kn: float = 0.075
+    steer_compliance_deg_per_kn: float = 0.0
     """Road-wheel angle the steering gives way by per kN of front lateral force, taken off
-    the angle read: production racks give 0-0.15."""
-    steer_compliance_std_deg_per_kn: float = 0.15
-    """Its std, carried in R: the error is a bias the filter cannot average away."""
+    the angle read (production racks give 0-0.15); 0: not on the spec sheet."""
+    steer_compliance_std_deg_per_kn: float = 1.2
+    """Its std, carried in R. Far wider than the racks' spread: the error is a bias that
+    lasts through a corner, which R's white noise covers only when wide (on the bench's
+    near-limit drives 0.3 leaves the front confidently low, a typical compliance taken off
+    makes the rear overconfident on a rack with none)."""
     yaw_acceleration_window_s: float = 0.08
     """Length of the centred least-squares derivative of yaw rate; inputs lag by half of it."""
     min_speed_mps: float = 3.0

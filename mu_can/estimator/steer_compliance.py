@@ -3,8 +3,8 @@
 The steering-angle sensor reads the angle the rack commands; the road wheels give way under
 their lateral force (kingpin offset, bushings, column torsion) by ``c_s F_y,front``. Read as
 commanded, the angle makes the front slip look too large near the limit for the force the car
-shows, and that reads as low friction. ``c_s`` is not on a spec sheet: the step takes the
-settings' typical compliance off the angle (:func:`road_wheel_angle`) and carries a car's
+shows, and that reads as low friction. ``c_s`` is rarely on a spec sheet: the step takes the
+settings' compliance, where known, off the angle (:func:`road_wheel_angle`) and carries a car's
 departure from it as an error of the angle input, its std growing with the front axle's force,
 added to R through the model's sensitivity to the angle (:func:`add_compliance_uncertainty`).
 """
@@ -35,7 +35,7 @@ def front_lateral_force(p: NDArray[np.float64], ay_mps2: float) -> float:
 def road_wheel_angle(
     c: NDArray[np.float64], p: NDArray[np.float64], commanded_rad: float, ay_mps2: float
 ) -> float:
-    """The road wheels' angle [rad]: the ``commanded_rad`` one less the typical compliance
+    """The road wheels' angle [rad]: the ``commanded_rad`` one less the settings' compliance
     under the front axle's force at the measured ``ay_mps2``."""
     return commanded_rad - c[C_STEER_COMPLIANCE] * front_lateral_force(p, ay_mps2)
 
