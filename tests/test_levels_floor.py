@@ -210,9 +210,11 @@ def test_a_cruise_stays_at_the_prior_and_says_not_excited(seed) -> None:
 def test_a_falling_estimate_does_not_flip_not_excited_off() -> None:
     # a gentle slalom (some 0.25 g): at the prior the tyres are far from their limit; on the
     # own model's nominal radii, never driving straight, without the calibration, whose prior
-    # uncertainty would stay in every slip and keep the tyres from ever looking excited
+    # uncertainty would stay in every slip and keep the tyres from ever looking excited, and
+    # on its steering, which gives way to no force
     e = MuEstimator(VehicleParameters(), TyreParameters(),
-                    EstimatorSettings(method="ekf", model="exact", wheel_radius_std=0.0))
+                    EstimatorSettings(method="ekf", model="exact", wheel_radius_std=0.0,
+                                      steer_compliance_std_deg_per_kn=0.0))
     for t_ns, signals, _ in drive(np.full(4, 0.8), 3.0, sine_steer(0.03, 0.5)):
         e.step(t_ns, signals)
     assert e.status & NOT_EXCITED_ANY == NOT_EXCITED_ANY
