@@ -149,10 +149,6 @@ XFAIL: dict[tuple[str, str], str] = {
         "fl fr rl rr mu+2std<0.6 at low use 11.7/11.7/11.0/4.4%; front confidently wrong "
         "12.9%; road confidently wrong 4.7%; front rear road mu+2std<0.6 at low use "
         "11.7/11.0/11.7%"),
-    ("radius_6%", "cruise"): (
-        "fr mu+2std<0.6 at low use 7.5%: the flag is raised, the wheel still learns"),
-    ("radius_6%", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 16.9%: the flag is raised, the wheel still learns"),
     ("steer_compliance", "paper_dry"): (
         "fl fr mu+2std<0.6 at low use 0.2/23.2%; front confidently wrong 4.3%; front "
         "mu+2std<0.6 at low use 32.5%"),
@@ -161,10 +157,6 @@ XFAIL: dict[tuple[str, str], str] = {
     ("flipped_STEER_ANGLE", "paper_dry"): (
         "fl fr rl rr mu+2std<0.6 at low use 20.4/20.7/62.9/65.4%; front rear road confidently"
         " wrong 5.8/27.9/16.1%"),
-    ("flipped_WHEEL_SPEED_FL", "cruise"): (
-        "fl mu+2std<0.6 at low use 98.6%"),
-    ("flipped_WHEEL_SPEED_FL", "paper_dry"): (
-        "fl mu+2std<0.6 at low use 74.4%; front 0.2%"),
     ("flipped_SPEED", "paper_dry"): (
         "every wheel and level mu+2std<0.6 at low use 6.1-7.0%"),
 }

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from mu_can import lazy_numba as numba
 from mu_can.estimator.conditioning import W_CALIBRATION, add_accel_bias, condition_step
 from mu_can.estimator.excitation import assess_update, gate_unexcited
+from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged_wheels
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import (
@@ -151,7 +152,8 @@ def estimate_step(
     stiffness factors' buffer (:mod:`~mu_can.estimator.stiffness`) and
     ``gated_points``, the shape of its points, the model is evaluated at
     (:func:`~mu_can.estimator.excitation.gate_unexcited`: a wheel whose slips' worst case
-    leaves it uninformed learns nothing from the step's measurements). ``flags`` are
+    leaves it uninformed learns nothing from the step's measurements; nor does a wheel
+    flagged WHEEL_RADIUS_MISMATCH, :mod:`~mu_can.estimator.flagged_wheels`). ``flags`` are
     the step's status bits; ``nis`` and ``log_likelihood`` (:func:`known_speed_log_likelihood`)
     those of the measurement update, NaN without one;
     ``predicted`` and ``updated`` the statuses of the filter's time and measurement update,
@@ -179,8 +181,13 @@ def estimate_step(
     vy_index = int(c[C_VY_INDEX])
     bias_index = int(c[C_BIAS_INDEX])
     add_stiffness_uncertainty(c, stiffness, x, p, u, r_cov)
+    flagged = isolate_flagged_wheels(c, p, u, x, window[W_CALIBRATION:],
+                                     covariance)
+    if flagged:
+        compiled.redraw(kind, point_parameter, x, covariance, factor, points)
     gate_unexcited(x, covariance, bounds, points, p, u, c, r_cov, window[W_CALIBRATION:],
                    speed[V_VARIANCE], x_eval, mu_jacobian, gated_points)
+    hold_flagged_wheels(flagged, x, gated_points)
     measure_points_scaled(gated_points, p, u, normalised, vy_index, y,
                           stiffness[K_SCALES : K_SCALES + S_SIZE])
     if bias_index >= 0:

@@ -62,11 +62,11 @@ SPEED_FACTOR = 4
 _MAX_INNOVATION = 0.2
 # A factor beyond this many prior sigma is more than wear, pressure or a speedometer's
 # allowance make: a wrong tyre, a flat, a wrong unit or a failing sensor.
-_MISMATCH_SIGMA = 2.0
+MISMATCH_SIGMA = 2.0
 # The window of the running mean of the innovation that tells a factor still moving [s].
 _MOVING_TIME_S = 0.2
 # A factor counts as learnt once its std is the prior's over this.
-_CONVERGED_SHARE = 3.0
+CONVERGED_SHARE = 3.0
 # The relative step of the central difference that gives dz / d ln(wheel speed).
 _SLIP_STEP = 1e-3
 
@@ -98,7 +98,7 @@ def corrected(k: NDArray[np.float64], factor: int, reading: float) -> float:
 def _mismatched(c: NDArray[np.float64], k: NDArray[np.float64], factor: int) -> bool:
     """The factor, or what it is still moving by, lies beyond two sigma of its prior."""
     prior = c[C_RADIUS_VAR] if factor < SPEED_FACTOR else c[C_SPEED_SCALE_VAR]
-    limit = _MISMATCH_SIGMA**2 * prior
+    limit = MISMATCH_SIGMA**2 * prior
     deviation = k[K_DEVIATION + factor]
     moving = k[K_MOVING + factor]
     return deviation * deviation > limit or moving * moving > limit
@@ -124,7 +124,7 @@ def speed_signal_usable(c: NDArray[np.float64], k: NDArray[np.float64]) -> bool:
     a tenth of ``wheel_calibration_time_s`` of free rolling), and while the signal disagrees
     with the wheels beyond its calibratable scale. Uncalibrated, its 2-3 % error would add
     to every wheel's slip at once, and the wheels give v_x meanwhile."""
-    converged = k[K_VARIANCE + SPEED_FACTOR] <= c[C_SPEED_SCALE_VAR] / _CONVERGED_SHARE**2
+    converged = k[K_VARIANCE + SPEED_FACTOR] <= c[C_SPEED_SCALE_VAR] / CONVERGED_SHARE**2
     return converged and not _mismatched(c, k, SPEED_FACTOR)
 
 
@@ -295,3 +295,13 @@ def add_calibration_uncertainty(
         for i in range(3):
             for j in range(3):
                 r_cov[i, j] += variance * z_work[0, i] * z_work[0, j]
+
+
+@numba.njit(cache=True, nogil=True)
+def mismatched_wheels(c: NDArray[np.float64], k: NDArray[np.float64]) -> int:
+    """Bit w set for each wheel w (0-3) whose factor raises WHEEL_RADIUS_MISMATCH."""
+    mask = 0
+    for w in range(4):
+        if _mismatched(c, k, w):
+            mask |= 1 << w
+    return mask

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from mu_can.estimator import MuEstimator
 from mu_can.estimator.conditioning import W_CALIBRATION, add_accel_bias, condition_step
 from mu_can.estimator.excitation import assess_update, gate_unexcited
+from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged_wheels
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
@@ -77,10 +78,16 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
     else:
         normalised = e.settings.model == "normalised"
         add_stiffness_uncertainty(e._c, e._stiffness, f.x, e._p, e._u, f.R)
+        covariance = f.P.copy()
+        flagged = isolate_flagged_wheels(e._c, e._p, e._u, f.x,
+                                         e._window[W_CALIBRATION:], covariance)
+        if flagged:
+            f.P = covariance
         gated = np.empty_like(f.points)
         gate_unexcited(f.x, f.P, np.stack([f.lower, f.upper]), f.points, e._p, e._u, e._c, f.R,
                        e._window[W_CALIBRATION:], e._speed[V_VARIANCE], e._x_eval,
                        e._jacobian, gated)
+        hold_flagged_wheels(flagged, f.x, gated)
         measure_points_scaled(gated, e._p, e._u, normalised, e._vy_index, e._y,
                               e.stiffness_factors)
         if e._bias_index >= 0:
