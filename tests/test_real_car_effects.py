@@ -153,7 +153,8 @@ XFAIL: dict[tuple[str, str], str] = {
         "fl fr mu+2std<0.6 at low use 0.2/23.2%; front confidently wrong 4.3%; front "
         "mu+2std<0.6 at low use 32.5%"),
     ("flipped_YAW_RATE", "paper_dry"): (
-        "every wheel and level mu+2std<0.6 at low use 9.1-9.5%; road confidently wrong 0.9%"),
+        "fl fr rear mu+2std<0.6 at low use 3.3/9.4/0.9%, front road 9.5%: the front falls "
+        "at the turn's entry, before v_x r is large enough to weigh the sign"),
     ("flipped_STEER_ANGLE", "paper_dry"): (
         "fl fr rl rr mu+2std<0.6 at low use 20.4/20.7/62.9/65.4%; front rear road confidently"
         " wrong 5.8/27.9/16.1%"),

@@ -297,7 +297,7 @@ def condition_step(
                            flags & _BRIDGED != 0)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
-    if flags & _SIGN_SUSPECT:
+    if flags & _SIGN_SUSPECT or sign_in_doubt(window):
         return flags  # nor are the radii learnt from an input that may be false
     flags |= slope_flags(slope, window[W_AX_OFFSET])
     if flags & _ROAD_SLOPE:
@@ -424,6 +424,18 @@ def _sign_suspect(
              _reference_slope(c, ring, ring_t, centre, bridged), rate)
     flipped = window[W_AY_FLIPPED] != 0.0 or window[W_AX_FLIPPED] != 0.0
     return _SIGN_SUSPECT if flipped else 0
+
+
+@numba.njit(cache=True, nogil=True)
+def sign_in_doubt(window: NDArray[np.float64]) -> bool:
+    """True while a_y's or a_x's mean disagreement leans to a flipped sign (above 0) before
+    it is certain enough to raise SIGN_SUSPECT: the step then learns nothing.
+
+    The mean takes about a second of turns to pass :data:`_FLIP_ON`; a flipped yaw rate
+    drives every wheel's mu to its bound within a tenth of that. A sign that is right
+    disagrees in no step, and its mean falls below 0 with its first evidence.
+    """
+    return window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
 
 
 @numba.njit(cache=True, nogil=True)

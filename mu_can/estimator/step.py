@@ -21,7 +21,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.estimator.conditioning import W_CALIBRATION, add_accel_bias, condition_step
+from mu_can.estimator.conditioning import (
+    W_CALIBRATION,
+    add_accel_bias,
+    condition_step,
+    sign_in_doubt,
+)
 from mu_can.estimator.excitation import assess_update, gate_unexcited
 from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged_wheels
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
@@ -170,7 +175,7 @@ def estimate_step(
     if predicted < 0:
         return flags, math.nan, math.nan, predicted, 0
     floor = mu_in_use(c, p, signals, not flags & _UNTRUSTED, floor_state, load_weights)
-    if flags & _NO_UPDATE:
+    if flags & _NO_UPDATE or sign_in_doubt(window):
         if hold_above_floor(floor, x, covariance, bounds, floor_rows, floors, floor_dual):
             compiled.redraw(kind, point_parameter, x, covariance, factor, points)
         for w in range(4):

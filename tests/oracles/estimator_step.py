@@ -15,7 +15,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.estimator import MuEstimator
-from mu_can.estimator.conditioning import W_CALIBRATION, add_accel_bias, condition_step
+from mu_can.estimator.conditioning import (
+    W_CALIBRATION,
+    add_accel_bias,
+    condition_step,
+    sign_in_doubt,
+)
 from mu_can.estimator.excitation import assess_update, gate_unexcited
 from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged_wheels
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
@@ -69,7 +74,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
     trusted = not flags & (Status.INPUTS_STALE | Status.INPUTS_IMPLAUSIBLE)
     floor = mu_in_use(e._c, e._p, signals, trusted, e._floor_state, e._load_weights)
     e.innovation_log_likelihood = math.nan
-    if flags & NO_UPDATE:
+    if flags & NO_UPDATE or sign_in_doubt(e._window):
         flags |= NOT_EXCITED_ANY
         hold_floor(e, floor)
         e.std[:] = np.sqrt(np.diagonal(f.P)[:4])
