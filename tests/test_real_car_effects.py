@@ -153,11 +153,10 @@ XFAIL: dict[tuple[str, str], str] = {
         "fl fr mu+2std<0.6 at low use 0.2/23.2%; front confidently wrong 4.3%; front "
         "mu+2std<0.6 at low use 32.5%"),
     ("flipped_YAW_RATE", "paper_dry"): (
-        "fl fr rear mu+2std<0.6 at low use 3.3/9.4/0.9%, front road 9.5%: the front falls "
+        "fl fr rear mu+2std<0.6 at low use 3.3/9.0/0.9%, front road 9.1%: the front falls "
         "at the turn's entry, before v_x r is large enough to weigh the sign"),
     ("flipped_STEER_ANGLE", "paper_dry"): (
-        "fl fr rl rr mu+2std<0.6 at low use 20.4/20.7/62.9/65.4%; front rear road confidently"
-        " wrong 5.8/27.9/16.1%"),
+        "rr mu+2std<0.6 at low use 1.6%, rear 9.0%: learnt before SIGN_SUSPECT trips"),
     ("flipped_SPEED", "paper_dry"): (
         "every wheel and level mu+2std<0.6 at low use 6.1-7.0%"),
 }
@@ -219,9 +218,7 @@ def test_a_blackout_raises_inputs_stale_and_slow_frames_do_not(drive, scenario):
 
 @pytest.mark.parametrize("signal", [
     "ACCEL_X", "ACCEL_Y", "YAW_RATE",
-    pytest.param("STEER_ANGLE", marks=pytest.mark.xfail(strict=True, reason=(
-        "the sign check weighs a_y against v_x r and a_x against the wheels, not the "
-        "steering: a flipped steering angle raised SIGN_SUSPECT in no step of the drive"))),
+    "STEER_ANGLE",
     pytest.param("WHEEL_SPEED_FL", marks=pytest.mark.xfail(strict=True, reason=(
         "a flipped wheel speed raises WHEEL_RADIUS_MISMATCH (a faulty wheel), not "
         "SIGN_SUSPECT, which would name the fix"))),

@@ -81,6 +81,7 @@ from mu_can.vehicle.kernels import (
     measure_points,
     vertical_loads,
 )
+from mu_can.vehicle.parameters import P_CG_TO_FRONT, P_CG_TO_REAR
 
 # Slots of the window bookkeeping array.
 W_CURSOR = 0  # next ring slot to write
@@ -100,7 +101,9 @@ W_AY_FLIPPED = W_AY_DISSENT + 1  # 1 from that mean's exceeding _FLIP_ON until i
 W_AX_DISSENT = W_AY_DISSENT + 2  # running mean of a_x's disagreement with the wheels' slope
 W_AX_FLIPPED = W_AY_DISSENT + 3  # likewise
 W_SLOPE = W_AY_DISSENT + 4  # the road's grade and bank (road_slope.R_*) from here
-W_SIZE = W_SLOPE + R_SIZE
+W_STEER_DISSENT = W_SLOPE + R_SIZE  # mean disagreement of v_x^2 delta / l with v_x r in turns
+W_STEER_FLIPPED = W_STEER_DISSENT + 1  # likewise
+W_SIZE = W_STEER_FLIPPED + 1
 
 # The sideslip acceleration v_y' = a_y - v_x r averages to nothing over a few seconds, as v_y
 # itself stays within a few m/s; a yaw-rate or a_y bias does not average out. Its mean over
@@ -116,6 +119,9 @@ _DRIFT_LIMIT_MPS2 = 1.0
 _EVIDENCE_MPS2 = 1.0
 _DISSENT_STEPS_S = 1.0
 _FLIP_ON = 0.5
+# The steering says the sign of the turn only in the tyres' linear range: beyond it a car may
+# be steered against its yaw (countersteer at the limit).
+_STEER_LINEAR_MAX_AY_MPS2 = 4.0
 
 # Straight running, where the yaw rate is 0: road-wheel angle [rad], a_y [m/s^2] and yaw
 # rate [rad/s] all within these (the last bounds a sensor offset far beyond any real one).
@@ -294,7 +300,7 @@ def condition_step(
           and drift < 0.5 * _DRIFT_LIMIT_MPS2):
         window[W_IMPLAUSIBLE] = 0.0  # hysteresis: a sensor that failed once must prove itself
     flags |= _sign_suspect(c, window, ring, ring_t, centre, ay, vx * yaw_rate,
-                           flags & _BRIDGED != 0)
+                           flags & _BRIDGED != 0, p, vx)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT or sign_in_doubt(window):
@@ -410,32 +416,44 @@ def _sign_suspect(
     ay_mps2: float,
     vx_yaw_rate_mps2: float,
     bridged: bool,
+    p: NDArray[np.float64],
+    vx_mps: float,
 ) -> int:
-    """SIGN_SUSPECT if a_y, the yaw rate or a_x looks sent with the opposite sign, else 0.
+    """SIGN_SUSPECT if a_y, the yaw rate, a_x or the steering looks sent with the opposite
+    sign, else 0.
 
     In a turn a_y is v_x r but for the small sideslip acceleration; with a_y or r flipped it
     is -v_x r. A bias leaves the sign alone in any turn its size does not exceed (a larger
     one the plausibility check flags). a_x likewise follows the slope s of the reference
-    speed over acceleration and braking (:func:`_reference_slope`).
+    speed over acceleration and braking (:func:`_reference_slope`). The steering model's
+    v_x^2 delta / l (``p``'s wheelbase l; sign only, the understeer gradient left out) has
+    the sign of v_x r while |a_y| stays in the tyres' linear range.
     """
     rate = c[C_RATE_HZ]
     _dissent(window, W_AY_DISSENT, W_AY_FLIPPED, ay_mps2, vx_yaw_rate_mps2, rate)
     _dissent(window, W_AX_DISSENT, W_AX_FLIPPED, centre[_AX],
              _reference_slope(c, ring, ring_t, centre, bridged), rate)
-    flipped = window[W_AY_FLIPPED] != 0.0 or window[W_AX_FLIPPED] != 0.0
+    if abs(ay_mps2) <= _STEER_LINEAR_MAX_AY_MPS2:
+        wheelbase = p[P_CG_TO_FRONT] + p[P_CG_TO_REAR]
+        _dissent(window, W_STEER_DISSENT, W_STEER_FLIPPED,
+                 vx_mps * vx_mps * centre[_DELTA] / wheelbase, vx_yaw_rate_mps2, rate)
+    flipped = (window[W_AY_FLIPPED] != 0.0 or window[W_AX_FLIPPED] != 0.0
+               or window[W_STEER_FLIPPED] != 0.0)
     return _SIGN_SUSPECT if flipped else 0
 
 
 @numba.njit(cache=True, nogil=True)
 def sign_in_doubt(window: NDArray[np.float64]) -> bool:
-    """True while a_y's or a_x's mean disagreement leans to a flipped sign (above 0) before
-    it is certain enough to raise SIGN_SUSPECT: the step then learns nothing.
+    """True while a_y's, a_x's or the steering's mean disagreement leans to a flipped sign
+    (above 0) before it is certain enough to raise SIGN_SUSPECT: the step then learns
+    nothing.
 
     The mean takes about a second of turns to pass :data:`_FLIP_ON`; a flipped yaw rate
     drives every wheel's mu to its bound within a tenth of that. A sign that is right
     disagrees in no step, and its mean falls below 0 with its first evidence.
     """
-    return window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
+    return (window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
+            or window[W_STEER_DISSENT] > 0.0)
 
 
 @numba.njit(cache=True, nogil=True)
