@@ -303,7 +303,7 @@ def condition_step(
                            flags & _BRIDGED != 0, p, vx)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
-    if flags & _SIGN_SUSPECT or sign_in_doubt(window):
+    if flags & _SIGN_SUSPECT:
         return flags  # nor are the radii learnt from an input that may be false
     flags |= slope_flags(slope, window[W_AX_OFFSET])
     if flags & _ROAD_SLOPE:
@@ -445,12 +445,12 @@ def _sign_suspect(
 @numba.njit(cache=True, nogil=True)
 def sign_in_doubt(window: NDArray[np.float64]) -> bool:
     """True while a_y's, a_x's or the steering's mean disagreement leans to a flipped sign
-    (above 0) before it is certain enough to raise SIGN_SUSPECT: the step then learns
-    nothing.
+    (above 0) before it is certain enough to raise SIGN_SUSPECT: the step then makes no
+    measurement update (the radii, learnt driving straight, still are).
 
     The mean takes about a second of turns to pass :data:`_FLIP_ON`; a flipped yaw rate
     drives every wheel's mu to its bound within a tenth of that. A sign that is right
-    disagrees in no step, and its mean falls below 0 with its first evidence.
+    disagrees in few steps, and its mean falls below 0 with its first agreeing evidence.
     """
     return (window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
             or window[W_STEER_DISSENT] > 0.0)
