@@ -188,10 +188,13 @@ def test_a_near_limit_drive_on_mismatched_radii_is_never_confidently_wrong(tmp_p
 
 
 def test_a_wheel_6_percent_off_raises_its_flag_and_is_not_valid():
-    # three prior sigma off: the wheel reads as slip until its factor gets there, and its
-    # estimate falls, uncertain (std 0.2); the flag keeps a consumer from acting on it
+    # three prior sigma off: the wheel reads as slip until its factor gets there; its slip
+    # is unknown, so it learns nothing (its mu once fell to 0.25 within 0.1 s), and the flag
+    # keeps a consumer from acting on the estimate
     mu, std, status, truth = _drive(None, "cruise", 10.0, 0,
                                     SensorProfile(wheel_radius_error=(0.0, 0.06, 0.0, 0.0)))
+    assert np.all(std[:, 1] >= std[0, 1])
+    assert np.all(mu[:, 1] == mu[0, 1])
     assert status[-1] & Status.WHEEL_RADIUS_MISMATCH
     assert not status[-1] & Status.SPEED_SIGNAL_MISMATCH
     assert not consumer_may_act(int(status[-1]))
