@@ -149,19 +149,11 @@ XFAIL: dict[tuple[str, str], str] = {
         "fl fr rl rr mu+2std<0.6 at low use 11.7/11.7/11.0/4.4%; front confidently wrong "
         "12.9%; road confidently wrong 4.7%; front rear road mu+2std<0.6 at low use "
         "11.7/11.0/11.7%"),
-    ("radius_6%", "cruise"): (
-        "fr mu+2std<0.6 at low use 7.5%: the flag is raised, the wheel still learns"),
-    ("radius_6%", "paper_dry"): (
-        "fr mu+2std<0.6 at low use 16.9%: the flag is raised, the wheel still learns"),
     ("flipped_YAW_RATE", "paper_dry"): (
-        "every wheel and level mu+2std<0.6 at low use 9.1-9.5%; road confidently wrong 0.9%"),
+        "fl fr rear mu+2std<0.6 at low use 3.3/9.0/0.9%, front road 9.1%: the front falls "
+        "at the turn's entry, before v_x r is large enough to weigh the sign"),
     ("flipped_STEER_ANGLE", "paper_dry"): (
-        "fl fr rl rr mu+2std<0.6 at low use 20.4/20.7/62.9/65.4%; front rear road confidently"
-        " wrong 5.8/27.9/16.1%"),
-    ("flipped_WHEEL_SPEED_FL", "cruise"): (
-        "fl mu+2std<0.6 at low use 98.6%"),
-    ("flipped_WHEEL_SPEED_FL", "paper_dry"): (
-        "fl mu+2std<0.6 at low use 74.4%; front 0.2%"),
+        "rr mu+2std<0.6 at low use 1.6%, rear 9.0%: learnt before SIGN_SUSPECT trips"),
     ("flipped_SPEED", "paper_dry"): (
         "every wheel and level mu+2std<0.6 at low use 6.1-7.0%"),
 }
@@ -223,9 +215,7 @@ def test_a_blackout_raises_inputs_stale_and_slow_frames_do_not(drive, scenario):
 
 @pytest.mark.parametrize("signal", [
     "ACCEL_X", "ACCEL_Y", "YAW_RATE",
-    pytest.param("STEER_ANGLE", marks=pytest.mark.xfail(strict=True, reason=(
-        "the sign check weighs a_y against v_x r and a_x against the wheels, not the "
-        "steering: a flipped steering angle raised SIGN_SUSPECT in no step of the drive"))),
+    "STEER_ANGLE",
     pytest.param("WHEEL_SPEED_FL", marks=pytest.mark.xfail(strict=True, reason=(
         "a flipped wheel speed raises WHEEL_RADIUS_MISMATCH (a faulty wheel), not "
         "SIGN_SUSPECT, which would name the fix"))),
