@@ -62,7 +62,7 @@ def test_straight_cruise_is_not_excited_and_uncertainty_grows_to_the_prior():
 
 
 def test_uncertainty_grows_again_when_excitation_ends():
-    estimator = MuEstimator(VEHICLE, TYRE)
+    estimator = MuEstimator(VEHICLE, TYRE, EstimatorSettings(**OWN_MODEL))
     run(estimator, [0.6] * 4, 6.0, sine_steer(0.06, 0.5))
     informed = estimator.std.copy()
     run(estimator, [0.6] * 4, 3.0, sine_steer(0.0, 0.5))  # time restarts: a new drive
@@ -404,11 +404,13 @@ def test_a_yaw_rate_offset_learnt_driving_straight_does_not_move_the_estimate():
     np.testing.assert_allclose(offsets[390:], YAW_RATE_OFFSET_RADPS,
                                rtol=0.01)
     np.testing.assert_allclose(offset.mu, clean.mu, atol=0.01)
-    # left in, v_y' = a_y - r v_x integrates the offset into every slip angle
+    # not learnt, the offset reads as a bank (a_y - v_x r off zero driving straight): the
+    # bank estimate takes it off the v_y integration, which would otherwise carry it into
+    # every slip angle, so the estimate stays near the clean one
     blind = MuEstimator(VEHICLE, TYRE, EstimatorSettings(yaw_rate_offset_time_s=0.0))
     assert np.all(drive_with_yaw_rate_offset(blind, straight_then_sine,
                                              YAW_RATE_OFFSET_RADPS) == 0.0)
-    assert np.max(np.abs(blind.mu - clean.mu)) > 0.1
+    assert np.max(np.abs(blind.mu - clean.mu)) < 0.05
 
 
 def test_a_yaw_rate_offset_is_not_learnt_while_turning():
