@@ -79,7 +79,7 @@ from mu_can.vehicle.kernels import (
     U_VY,
     U_WHEEL_SPEED,
     U_YAW_RATE,
-    measure_points,
+    add_input_variance,
     vertical_loads,
 )
 from mu_can.vehicle.parameters import P_CG_TO_FRONT, P_CG_TO_REAR
@@ -339,7 +339,10 @@ def condition_step(
     if math.isfinite(speed_signal):
         # v_x rides on the speed signal, and on the error of its learnt scale
         speed_var += calibration[K_VARIANCE + SPEED_FACTOR] * vx * vx
-    _add_speed_uncertainty(x, p, u, normalised, vy_index, speed_var, point_work, z_work, r_cov)
+    # slip, and so every tyre force, hangs on v_x: while v_x is bridged on a_x (braking) its
+    # variance grows, and the rows it feeds lose their weight accordingly
+    add_input_variance(x, p, u, normalised, vy_index, U_VX, 0.01 * max(1.0, u[U_VX]),
+                       speed_var, point_work, z_work, r_cov)
     add_compliance_uncertainty(c, x, p, u, normalised, vy_index, ay, point_work, z_work,
                                r_cov)
     if vy_index >= 0:
@@ -565,42 +568,6 @@ def _learn_accel_x_offset(
     if math.isfinite(slope):
         _running_mean(window, W_AX_OFFSET, W_AX_OFFSET_SAMPLES, c[C_AX_OFFSET_SAMPLES],
                       centre[_AX] - slope)
-
-
-@numba.njit(cache=True, nogil=True)
-def _add_speed_uncertainty(
-    x: NDArray[np.float64],
-    p: NDArray[np.float64],
-    u: NDArray[np.float64],
-    normalised: bool,
-    vy_index: int,
-    speed_var: float,
-    point: NDArray[np.float64],
-    z_work: NDArray[np.float64],
-    r_cov: NDArray[np.float64],
-) -> None:
-    """Add the v_x input's uncertainty to R: R += var(v_x) J J^T with J = dz / dv_x at ``x``.
-
-    Slip, and so every tyre force, hangs on v_x; while v_x is bridged on a_x (braking) its
-    variance grows, and the measurement rows it feeds lose their weight accordingly. J is a
-    central difference of the same model; ``point`` (2, n) is scratch, ``z_work`` (2, 3)
-    too, and holds J in its first row on return.
-    """
-    step = 0.01 * max(1.0, u[U_VX])
-    for k in range(2):
-        for i in range(x.shape[0]):
-            point[k, i] = x[i]
-    vx = u[U_VX]
-    u[U_VX] = vx + step
-    measure_points(point[:1], p, u, normalised, vy_index, z_work[:1])
-    u[U_VX] = vx - step
-    measure_points(point[1:], p, u, normalised, vy_index, z_work[1:])
-    u[U_VX] = vx
-    for i in range(3):
-        z_work[0, i] = (z_work[0, i] - z_work[1, i]) / (2.0 * step)
-    for i in range(3):
-        for j in range(3):
-            r_cov[i, j] += speed_var * z_work[0, i] * z_work[0, j]
 
 
 @numba.njit(cache=True, nogil=True)

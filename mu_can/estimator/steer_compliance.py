@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
 from mu_can.estimator.settings import C_STEER_COMPLIANCE, C_STEER_COMPLIANCE_STD
-from mu_can.vehicle.kernels import U_ROAD_WHEEL_ANGLE, measure_points
+from mu_can.vehicle.kernels import U_ROAD_WHEEL_ANGLE, add_input_variance
 from mu_can.vehicle.parameters import P_CG_TO_FRONT, P_CG_TO_REAR, P_MASS
 
 _STEP_RAD = 1e-3
@@ -60,17 +60,5 @@ def add_compliance_uncertainty(
     variance = std * std
     if variance == 0.0:
         return
-    for k in range(2):
-        for i in range(x.shape[0]):
-            point[k, i] = x[i]
-    delta = u[U_ROAD_WHEEL_ANGLE]
-    u[U_ROAD_WHEEL_ANGLE] = delta + _STEP_RAD
-    measure_points(point[:1], p, u, normalised, vy_index, z_work[:1])
-    u[U_ROAD_WHEEL_ANGLE] = delta - _STEP_RAD
-    measure_points(point[1:], p, u, normalised, vy_index, z_work[1:])
-    u[U_ROAD_WHEEL_ANGLE] = delta
-    for i in range(3):
-        z_work[0, i] = (z_work[0, i] - z_work[1, i]) / (2.0 * _STEP_RAD)
-    for i in range(3):
-        for j in range(3):
-            r_cov[i, j] += variance * z_work[0, i] * z_work[0, j]
+    add_input_variance(x, p, u, normalised, vy_index, U_ROAD_WHEEL_ANGLE, _STEP_RAD, variance,
+                       point, z_work, r_cov)

@@ -269,6 +269,40 @@ def measure_points(
 
 
 @_jit
+def add_input_variance(
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    u: NDArray[np.float64],
+    normalised: bool,
+    vy_index: int,
+    slot: int,
+    step: float,
+    variance: float,
+    point: NDArray[np.float64],
+    z_work: NDArray[np.float64],
+    r_cov: NDArray[np.float64],
+) -> None:
+    """R += variance J J^T with J = dz / du[slot] at ``x``: an input's uncertainty carried
+    into the measurement noise. J is a central difference of :func:`measure_points` over
+    +-``step``; ``u[slot]`` is restored. ``point`` (2, n) is scratch, ``z_work`` (2, 3) too,
+    and holds J in its first row on return."""
+    for k in range(2):
+        for i in range(x.shape[0]):
+            point[k, i] = x[i]
+    value = u[slot]
+    u[slot] = value + step
+    measure_points(point[:1], p, u, normalised, vy_index, z_work[:1])
+    u[slot] = value - step
+    measure_points(point[1:], p, u, normalised, vy_index, z_work[1:])
+    u[slot] = value
+    for i in range(3):
+        z_work[0, i] = (z_work[0, i] - z_work[1, i]) / (2.0 * step)
+    for i in range(3):
+        for j in range(3):
+            r_cov[i, j] += variance * z_work[0, i] * z_work[0, j]
+
+
+@_jit
 def measure_points_scaled(
     points: NDArray[np.float64],
     p: NDArray[np.float64],
