@@ -339,7 +339,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--scenario", action="append", choices=list(SCENARIOS))
     parser.add_argument("--sensors", action="append", choices=list(SENSOR_PROFILES))
     parser.add_argument("--road", action="append", metavar="ROAD",
-                        help=f"flat or grade=SLOPE,bank=SLOPE (default flat and {SLOPED_ROAD})")
+                        help="flat or grade=SLOPE,bank=SLOPE (default flat and "
+                        f"{SLOPED_ROAD.replace('%', '%%')})")
     parser.add_argument("--scaling", action="append", choices=SCALINGS)
     parser.add_argument("--stiffness-error", action="append", type=_error_pair,
                         metavar="EX/EY", help="the configured stiffnesses' error in %% "
