@@ -49,3 +49,10 @@ def test_the_spec_config_times_each_signal_out_after_three_of_its_frames(tmp_pat
         spec_config(replace(harsh, sensors="ideal"), tmp_path / "i.yaml")).vehicle
     ideal = yaml.safe_load((tmp_path / "i.yaml").read_text())["signals"]
     assert all("timeout_s" not in entry for entry in ideal.values())
+
+
+def test_help_prints_every_option(capsys):
+    with pytest.raises(SystemExit) as stop:
+        parse_args(["--help"])
+    assert stop.value.code == 0
+    assert "grade=6%,bank=-3%" in capsys.readouterr().out
