@@ -49,17 +49,29 @@ _I1, _B1 = ("int64", 1), ("bool", 1)
 _READ_ONLY_F1 = ("float64", 1, True)
 _REDRAW: tuple[str, tuple[Arg, ...]] = ("int64", (_F1, _F2, _F2, "float64", _F2))
 
+# the step's buffers after its time and inputs: the estimator's (from the excitation
+# reference to the levels: those of the excitation, the floor and the levels), then the
+# filter's kernel_state, then the learnt stiffness factors' buffer
+_STEP_STATE: tuple[Arg, ...] = (
+    _F1, _F1, _F2, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2, _F2, _F1, _F2, _F1, _F1, _F1, _F2,
+    _F1, _F1, _F1, _F2, _F2, _F1, _F1, _F1,
+    "int64", "float64", _F1, _F2, _F2, _F2, _F1, _F2, _B1, _F2, _F2, _F2, _F3, _F2, _F2, _F2,
+    _F2, _F3, _F1, _F2,
+)
+
 ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
-    # the step: time and inputs, the estimator's buffers (from the excitation reference to
-    # the levels: those of the excitation, the floor and the levels), then the filter's
-    # kernel_state, then the learnt stiffness factors' buffer
+    # the step: time and inputs, then its buffers
     "mu_can.estimator.step.estimate_step": (
-        "Tuple((int64, float64, float64, int64, int64))",
-        ("float64", _F1, _F1, _F1, _F2, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2, _F2, _F1,
-         _F2, _F1, _F1, _F1, _F2,
-         _F1, _F1, _F1, _F2, _F2, _F1, _F1, _F1,
-         "int64", "float64", _F1, _F2, _F2, _F2, _F1, _F2, _B1, _F2, _F2, _F2, _F3, _F2, _F2,
-         _F2, _F2, _F3, _F1, _F2),
+        "Tuple((int64, float64, float64, int64, int64))", ("float64", _F1, *_STEP_STATE),
+    ),
+    # replay's runs of steps: from where, the steps' times and inputs, v_y's index, what the
+    # run carries and returns, the steps' statuses, log-likelihoods and rows, the step's
+    # buffers; then the two forms' runs mixed
+    "mu_can.estimator.step_runs.estimate_steps": (
+        "int64", ("int64", _F1, _F2, "int64", _I1, _F1, _I1, _F1, _F2, *_STEP_STATE),
+    ),
+    "mu_can.estimator.multiple_model.combine_forms": (
+        "none", ("float64", "float64", "float64", _F1, _I1, _F1, _F2, _I1, _F1, _F2, _I1, _F2),
     ),
     # the estimator's construction: the static load split and the prior's levels
     "mu_can.vehicle.kernels.vertical_loads": (

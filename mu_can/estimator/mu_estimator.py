@@ -36,6 +36,22 @@ from mu_can.estimator.status import (
     informed,
 )
 from mu_can.estimator.step import estimate_step
+from mu_can.estimator.step_runs import (
+    CARRIED_RELEARNING,
+    CARRIED_SIZE,
+    CARRIED_STATUS,
+    RESULT_FLAGS,
+    RESULT_LOG_LIKELIHOOD,
+    RESULT_NIS,
+    RESULT_PREDICTED,
+    RESULT_SIZE,
+    RESULT_STEP_NIS,
+    RESULT_UPDATED,
+    ROW_LEVELS,
+    ROW_MU,
+    ROW_STD,
+    estimate_steps,
+)
 from mu_can.estimator.stiffness import K_SCALES, initial_stiffness, stiffness_buffer_size
 from mu_can.estimator.vehicle_speed import V_SPEED, initial_speed_state
 from mu_can.filters import (
@@ -191,6 +207,10 @@ class MuEstimator:
         self._t0_ns: int | None = None
         # bound once, unchecked: the buffers below are of the types the step was built for
         self._estimate_step = estimate_step.unchecked
+        self._estimate_steps = estimate_steps.unchecked
+        self._carried = np.zeros(CARRIED_SIZE, dtype=np.int64)
+        self._results = np.zeros(RESULT_SIZE)
+        self._log_likelihoods = np.zeros(0)
         # estimate_step's arguments after the step's time and inputs, all written in place
         self._step_state = (
             self._c, self._p, self._ring, self._ring_t, self._window, self._speed, self._u,
@@ -304,9 +324,70 @@ class MuEstimator:
         """
         if self._t0_ns is None:
             self._t0_ns = t_ns
-        flags, nis, self.innovation_log_likelihood, predicted, updated = self._estimate_step(
-            (t_ns - self._t0_ns) * 1e-9, signals, *self._step_state
-        )
+        return self._finish_step(*self._estimate_step((t_ns - self._t0_ns) * 1e-9, signals,
+                                                      *self._step_state))
+
+    def run_steps(
+        self,
+        t_ns: NDArray[np.int64],
+        signals: NDArray[np.float64],
+        statuses: NDArray[np.int64],
+        rows: NDArray[np.float64],
+        log_likelihoods: NDArray[np.float64] | None = None,
+    ) -> None:
+        """:meth:`step` at each of the times ``t_ns`` (n,) [ns] with the inputs ``signals``
+        (n, N_SIGNALS), bit for bit, in few compiled calls
+        (:func:`~mu_can.estimator.step_runs.estimate_steps`).
+
+        Each step's status bits go to ``statuses`` (n,), its ``mu``, ``std`` and ``levels``
+        to ``rows`` (n, :data:`~mu_can.estimator.step_runs.ROW_SIZE`), its
+        ``innovation_log_likelihood`` to ``log_likelihoods`` (n,) if given; the attributes
+        are those of the last step.
+        """
+        n = t_ns.shape[0]
+        if n == 0:
+            return
+        if log_likelihoods is None:
+            if self._log_likelihoods.shape[0] < n:
+                self._log_likelihoods = np.zeros(n)
+            log_likelihoods = self._log_likelihoods[:n]
+        if self._t0_ns is None:
+            self._t0_ns = int(t_ns[0])
+        t_s = (t_ns - self._t0_ns) * 1e-9
+        carried = self._carried
+        results = self._results
+        carried[CARRIED_STATUS] = self.status
+        carried[CARRIED_RELEARNING] = self._relearning
+        results[RESULT_NIS] = self.filter.nis
+        k = 0
+        while k < n:
+            k = self._estimate_steps(k, t_s, signals, self._vy_index, carried, results,
+                                     statuses, log_likelihoods, rows, *self._step_state)
+            self.status = int(carried[CARRIED_STATUS])
+            self._relearning = bool(carried[CARRIED_RELEARNING])
+            self.filter.nis = float(results[RESULT_NIS])
+            if k == n:
+                self.innovation_log_likelihood = float(log_likelihoods[n - 1])
+                break
+            # a step the run leaves to Python: finished as step() finishes it
+            statuses[k] = self._finish_step(
+                int(results[RESULT_FLAGS]), float(results[RESULT_STEP_NIS]),
+                float(results[RESULT_LOG_LIKELIHOOD]), int(results[RESULT_PREDICTED]),
+                int(results[RESULT_UPDATED]))
+            log_likelihoods[k] = self.innovation_log_likelihood
+            row = rows[k]
+            row[ROW_MU : ROW_MU + 4] = self.mu
+            row[ROW_STD : ROW_STD + 4] = self.std
+            row[ROW_LEVELS:] = self.levels
+            carried[CARRIED_STATUS] = self.status
+            carried[CARRIED_RELEARNING] = self._relearning
+            results[RESULT_NIS] = self.filter.nis
+            k += 1
+
+    def _finish_step(self, flags: int, nis: float, log_likelihood: float, predicted: int,
+                     updated: int) -> int:
+        """What :meth:`step` does with the compiled step's results; the status bits."""
+        self.innovation_log_likelihood = log_likelihood
         f = self.filter
         f.account_predict(predicted)  # raises on a failed time update, as predict() does
         if not flags & _NO_UPDATE:

@@ -28,6 +28,7 @@ from mu_can.estimator.levels import L_MU_IN_USE, L_SIZE, N_LEVELS
 from mu_can.estimator.mu_estimator import MuEstimator
 from mu_can.estimator.settings import EstimatorSettings
 from mu_can.estimator.status import DISCARDS_LEARNT, NO_UPDATE, NOT_EXCITED_ANY, Status
+from mu_can.estimator.step_runs import ROW_LEVELS, ROW_MU, ROW_SIZE, ROW_STD
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 
 _FILTER_RESET = int(Status.FILTER_RESET)
@@ -57,6 +58,55 @@ def mix_estimates(
                     + weight * (std_b[w] ** 2 + db * db))
         mu_out[w] = mean
         std_out[w] = math.sqrt(variance)
+
+
+@numba.njit(cache=True, nogil=True)
+def combine_forms(
+    prior_log_odds: float,
+    limit: float,
+    prior_probability: float,
+    evidence: NDArray[np.float64],
+    exact_statuses: NDArray[np.int64],
+    exact_log_likelihoods: NDArray[np.float64],
+    exact_rows: NDArray[np.float64],
+    normalised_statuses: NDArray[np.int64],
+    normalised_log_likelihoods: NDArray[np.float64],
+    normalised_rows: NDArray[np.float64],
+    statuses: NDArray[np.int64],
+    rows: NDArray[np.float64],
+) -> None:
+    """What :meth:`MultipleModelEstimator.step` does after its forms' steps, over a run of
+    steps: the forms' statuses, log-likelihoods and rows
+    (:data:`~mu_can.estimator.step_runs.ROW_SIZE`) in, the mixture's into ``statuses`` and
+    ``rows``. ``evidence`` (2,) holds the banked evidence and the normalised form's
+    probability from step to step."""
+    for k in range(statuses.shape[0]):
+        exact_status = exact_statuses[k]
+        normalised_status = normalised_statuses[k]
+        either = exact_status | normalised_status
+        if either & _DISCARDS_LEARNT:
+            evidence[0] = 0.0
+            evidence[1] = prior_probability
+        if not either & _NO_EVIDENCE and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
+            gain = normalised_log_likelihoods[k] - exact_log_likelihoods[k]
+            if math.isfinite(gain):
+                evidence[0] = min(max(evidence[0] + gain, -limit), limit)
+                evidence[1] = 1.0 / (1.0 + math.exp(prior_log_odds - evidence[0]))
+        weight = evidence[1]
+        a = exact_rows[k]
+        b = normalised_rows[k]
+        out = rows[k]
+        mix_estimates(weight, a[ROW_MU:ROW_STD], a[ROW_STD:ROW_LEVELS], b[ROW_MU:ROW_STD],
+                      b[ROW_STD:ROW_LEVELS], out[ROW_MU:ROW_STD], out[ROW_STD:ROW_LEVELS])
+        levels_a = a[ROW_LEVELS:]
+        levels_b = b[ROW_LEVELS:]
+        levels_out = out[ROW_LEVELS:]
+        mix_estimates(weight, levels_a[:N_LEVELS], levels_a[N_LEVELS:L_MU_IN_USE],
+                      levels_b[:N_LEVELS], levels_b[N_LEVELS:L_MU_IN_USE],
+                      levels_out[:N_LEVELS], levels_out[N_LEVELS:L_MU_IN_USE])
+        levels_out[L_MU_IN_USE] = levels_a[L_MU_IN_USE]
+        likely_status = exact_status if weight < 0.5 else normalised_status
+        statuses[k] = likely_status | either & _FILTER_RESET
 
 
 class MultipleModelEstimator:
@@ -98,6 +148,11 @@ class MultipleModelEstimator:
         # bound once, unchecked: the forms' mu and std, their levels' slices and these are
         # the kernel's types (1-D contiguous float64)
         self._mix_estimates = mix_estimates.unchecked
+        self._combine_forms = combine_forms.unchecked
+        self._evidence = np.zeros(2)
+        # the forms' statuses, log-likelihoods and rows of a run of steps (run_steps)
+        self._run: tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64],
+                         NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]] | None = None
         self.status = self.exact.status
         self._mix()
 
@@ -145,6 +200,39 @@ class MultipleModelEstimator:
         # the likelier form's bits; a restart of either form is worth knowing
         self.status = self._likely().status | (exact_status | normalised_status) & _FILTER_RESET
         return self.status
+
+    def run_steps(
+        self,
+        t_ns: NDArray[np.int64],
+        signals: NDArray[np.float64],
+        statuses: NDArray[np.int64],
+        rows: NDArray[np.float64],
+    ) -> None:
+        """:meth:`step` at each of the times ``t_ns`` (n,) [ns] with the inputs ``signals``
+        (n, N_SIGNALS), bit for bit, in few compiled calls; see
+        :meth:`MuEstimator.run_steps <mu_can.estimator.mu_estimator.MuEstimator.run_steps>`
+        (each step's status bits to ``statuses``, its mu, std and levels to ``rows``)."""
+        n = t_ns.shape[0]
+        if n == 0:
+            return
+        if self._run is None or self._run[0].shape[0] < n:
+            self._run = (np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, ROW_SIZE)),
+                         np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, ROW_SIZE)))
+        e_statuses, e_ll, e_rows, n_statuses, n_ll, n_rows = (a[:n] for a in self._run)
+        self.exact.run_steps(t_ns, signals, e_statuses, e_rows, e_ll)
+        self.normalised.run_steps(t_ns, signals, n_statuses, n_rows, n_ll)
+        evidence = self._evidence
+        evidence[0] = self.evidence
+        evidence[1] = self.normalised_probability
+        self._combine_forms(self._prior, self._limit, self._prior_probability, evidence,
+                            e_statuses, e_ll, e_rows, n_statuses, n_ll, n_rows, statuses, rows)
+        self.evidence = float(evidence[0])
+        self.normalised_probability = float(evidence[1])
+        last = rows[n - 1]
+        self.mu[:] = last[ROW_MU:ROW_STD]
+        self.std[:] = last[ROW_STD:ROW_LEVELS]
+        self.levels[:] = last[ROW_LEVELS:]
+        self.status = int(statuses[n - 1])
 
     def discard_learnt(self) -> None:
         """Forget what the inputs taught both forms

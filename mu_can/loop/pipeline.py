@@ -7,11 +7,13 @@ Replay and the daemon both push received frames into :meth:`Pipeline.receive` an
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mu_can.config import Config
 from mu_can.encoding.encoder import OutputFrame
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import Status, consumer_may_act
+from mu_can.estimator.step_runs import ROW_LEVELS, ROW_MU, ROW_STD
 
 _STALE = int(Status.INPUTS_STALE)
 _INTEGRITY = int(Status.INPUT_INTEGRITY)
@@ -71,14 +73,21 @@ class Pipeline:
     def step(self, t_ns: int) -> int:
         """Run the estimator on the inputs fresh at ``t_ns`` [ns]; return the status bits."""
         self.decoder.inputs_at(t_ns, self._signals)
-        status = self.estimator.step(t_ns, self._signals)
-        rejections = self.decoder.integrity_rejections
+        return self.step_with(t_ns, self._signals, self.decoder.integrity_rejections,
+                              self.decoder.counter_rejections)
+
+    def step_with(self, t_ns: int, signals: NDArray[np.float64], integrity_rejections: int,
+                  counter_rejections: int) -> int:
+        """:meth:`step` on inputs taken at ``t_ns`` [ns] beforehand (:meth:`SignalDecoder.
+        inputs_at <mu_can.decoding.decoder.SignalDecoder.inputs_at>`), with the decoder's
+        E2E rejection counts as they were then; the status bits."""
+        status = self.estimator.step(t_ns, signals)
+        rejections = integrity_rejections
         if rejections > self._integrity_rejections:
             self._integrity_until_ns = t_ns + INTEGRITY_HOLD_NS
         self._integrity_rejections = rejections
         if self._integrity_until_ns is not None and t_ns < self._integrity_until_ns:
             status |= _INTEGRITY
-        counter_rejections = self.decoder.counter_rejections
         if counter_rejections > self._counter_rejections:
             self._discard_until_ns = t_ns + INTEGRITY_HOLD_NS
         self._counter_rejections = counter_rejections
@@ -91,6 +100,45 @@ class Pipeline:
         self.status = status
         self.valid = consumer_may_act(status)
         return status
+
+    def run_steps(
+        self,
+        t_ns: NDArray[np.int64],
+        signals: NDArray[np.float64],
+        integrity_rejections: NDArray[np.int64],
+        counter_rejections: NDArray[np.int64],
+        statuses: NDArray[np.int64],
+        rows: NDArray[np.float64],
+    ) -> None:
+        """:meth:`step_with` at each of the times ``t_ns`` (n,) [ns], bit for bit, each
+        step's status bits into ``statuses`` (n,) and its mu, std and levels into ``rows``
+        (n, :data:`~mu_can.estimator.step_runs.ROW_SIZE`).
+
+        While no E2E rejection is recent or new, in few compiled calls (the estimator's
+        ``run_steps``); else one step at a time.
+        """
+        n = t_ns.shape[0]
+        if n == 0:
+            return
+        first_ns = int(t_ns[0])
+        if (int(integrity_rejections[n - 1]) == self._integrity_rejections
+                and int(counter_rejections[n - 1]) == self._counter_rejections
+                and (self._integrity_until_ns is None or self._integrity_until_ns <= first_ns)
+                and (self._discard_until_ns is None or self._discard_until_ns <= first_ns)):
+            self.estimator.run_steps(t_ns, signals, statuses, rows)
+            self.steps += n
+            self.stale_steps += int(np.count_nonzero(statuses & _STALE))
+            self.status = status = int(statuses[n - 1])
+            self.valid = consumer_may_act(status)
+            return
+        e = self.estimator
+        for k in range(n):
+            statuses[k] = self.step_with(int(t_ns[k]), signals[k], int(integrity_rejections[k]),
+                                         int(counter_rejections[k]))
+            row = rows[k]
+            row[ROW_MU:ROW_STD] = e.mu
+            row[ROW_STD:ROW_LEVELS] = e.std
+            row[ROW_LEVELS:] = e.levels
 
     def frames_due(self, t_ns: int) -> list[OutputFrame]:
         """The output frames to send after the step at ``t_ns``, at the DBC's cycle time.

@@ -11,20 +11,25 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.busio.frames import Frame
 from mu_can.busio.summary import LogSummary
-from mu_can.loop.estimate_table import format_time_s
+from mu_can.estimator.signals import N_SIGNALS
+from mu_can.estimator.step_runs import ROW_SIZE
+from mu_can.loop.estimate_table import EstimateTableWriter, format_time_s
 from mu_can.loop.pipeline import Pipeline
 
 RESYNC_GAP_NS = 1_000_000_000
 """A frame this far beyond the step clock [ns] re-anchors it instead of stepping through."""
 
 MAX_EXAMPLES = 5
+
+QUEUE_STEPS = 1024
+"""Steps run together where nothing waits on each (no pacing, no output frames)."""
 
 FrameSink = Callable[[Frame], None]
 Pacer = Callable[[int], None]
@@ -114,6 +119,13 @@ class Replayer:
         self._next_step_ns: int | None = None
         # Log time minus the replay's own clock [ns]: the sum of the jumps re-anchored over.
         self._jumped_ns = 0
+        # Without pacing or output frames nothing waits on a step: the steps queue with their
+        # inputs and run in runs (Pipeline.run_steps), the table written a run at a time.
+        self._queue = (
+            _StepQueue(pipeline, table)
+            if pace is None and frame_sink is None and (table is None or _writes_rows(table))
+            else None
+        )
 
     def feed(self, frames: Iterable[Frame], log: LogSummary | None = None) -> None:
         """Replay ``frames`` (one log, or the next part of a log split across files)."""
@@ -122,6 +134,7 @@ class Replayer:
         receive = self.pipeline.decoder.decode  # Pipeline.receive, one call layer less
         period = self._period_ns
         next_step = self._next_step_ns
+        step = self._step if self._queue is None else self._queue.add
         read = 0
         for frame in frames:
             t_ns = frame.t_ns
@@ -133,14 +146,17 @@ class Replayer:
                 self._jumped_ns += t_ns - next_step
                 next_step = t_ns
             while next_step < t_ns:
-                self._step(next_step)
+                step(next_step)
                 next_step += period
             receive(t_ns, frame.arbitration_id, frame.is_extended_id, frame.data)
         self._next_step_ns = next_step
         self.summary.frames_read += read
 
     def finish(self) -> ReplaySummary:
-        """Close the replay: the summary, with the decoder's counts."""
+        """Close the replay: the steps still queued run, then the summary, with the
+        decoder's counts."""
+        if self._queue is not None:
+            self._queue.run()
         self.summary.decoder_counts = self.pipeline.decoder.counts
         self.summary.steps = self.pipeline.steps
         self.summary.stale_steps = self.pipeline.stale_steps
@@ -167,4 +183,51 @@ class Replayer:
         if len(self.summary.first_jumps) < MAX_EXAMPLES:
             where = f"frame {frame_number}" + (f" of {log.source}" if log is not None else "")
             self.summary.first_jumps.append(f"t={format_time_s(t_ns)} ({where})")
+        if self._queue is not None:
+            self._queue.run()  # on the E2E state they were queued in, which restart() clears
         self.pipeline.restart()
+
+
+def _writes_rows(table: StepSink) -> bool:
+    """Whether ``table`` takes a run of steps' rows at once (the estimate table's writer)."""
+    return isinstance(table, EstimateTableWriter)
+
+
+class _StepQueue:
+    """Steps waiting to run, each with its inputs and the decoder's E2E counts as they were
+    at its time: what :meth:`Pipeline.step` reads when it runs, read when it is queued."""
+
+    def __init__(self, pipeline: Pipeline, table: StepSink | None) -> None:
+        self._pipeline = pipeline
+        self._table = table
+        self._t_ns = np.zeros(QUEUE_STEPS, dtype=np.int64)
+        self._signals = np.zeros((QUEUE_STEPS, N_SIGNALS))
+        self._integrity = np.zeros(QUEUE_STEPS, dtype=np.int64)
+        self._counter = np.zeros(QUEUE_STEPS, dtype=np.int64)
+        self._statuses = np.zeros(QUEUE_STEPS, dtype=np.int64)
+        self._rows = np.zeros((QUEUE_STEPS, ROW_SIZE))
+        self._n = 0
+
+    def add(self, t_ns: int) -> None:
+        """Queue the step at ``t_ns`` [ns] on the inputs fresh now; run the queue once full."""
+        n = self._n
+        decoder = self._pipeline.decoder
+        decoder.inputs_at(t_ns, self._signals[n])
+        self._t_ns[n] = t_ns
+        self._integrity[n] = decoder.integrity_rejections
+        self._counter[n] = decoder.counter_rejections
+        self._n = n = n + 1
+        if n == QUEUE_STEPS:
+            self.run()
+
+    def run(self) -> None:
+        """Run the queued steps and write their rows."""
+        n = self._n
+        if n == 0:
+            return
+        self._n = 0
+        t_ns, statuses, rows = self._t_ns[:n], self._statuses[:n], self._rows[:n]
+        self._pipeline.run_steps(t_ns, self._signals[:n], self._integrity[:n],
+                                 self._counter[:n], statuses, rows)
+        if self._table is not None:
+            cast(EstimateTableWriter, self._table).write_rows(t_ns, statuses, rows)
