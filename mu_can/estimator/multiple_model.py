@@ -218,7 +218,9 @@ class MultipleModelEstimator:
         if self._run is None or self._run[0].shape[0] < n:
             self._run = (np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, ROW_SIZE)),
                          np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, ROW_SIZE)))
-        e_statuses, e_ll, e_rows, n_statuses, n_ll, n_rows = (a[:n] for a in self._run)
+        run = self._run
+        e_statuses, e_ll, e_rows = run[0][:n], run[1][:n], run[2][:n]
+        n_statuses, n_ll, n_rows = run[3][:n], run[4][:n], run[5][:n]
         self.exact.run_steps(t_ns, signals, e_statuses, e_rows, e_ll)
         self.normalised.run_steps(t_ns, signals, n_statuses, n_rows, n_ll)
         evidence = self._evidence

@@ -161,4 +161,4 @@ def estimate_steps(
             row[ROW_LEVELS + slot] = levels[slot]
     carried[CARRIED_STATUS] = status
     carried[CARRIED_RELEARNING] = relearning
-    return t_s.shape[0]
+    return int(t_s.shape[0])
