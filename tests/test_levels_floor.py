@@ -74,32 +74,55 @@ def _random_covariance(rng: np.random.Generator, n: int) -> np.ndarray:
     return root @ root.T + np.eye(n) * 1e-3
 
 
-def test_levels_are_the_means_and_their_variance_is_w_p_w() -> None:
+def test_levels_are_the_means_with_the_std_of_fully_correlated_wheels() -> None:
     rng = np.random.default_rng(7)
     x = np.array([0.9, 0.7, 0.5, 0.6, 0.1, 0.02])
     covariance = _random_covariance(rng, 6)
     load = np.array([0.3, 0.2, 0.25, 0.25])
     levels = np.zeros(L_SIZE)
     write_levels(x, covariance, load, 0.31, axle_weights(), levels)
-    p = covariance[:4, :4]
+    sigma = np.sqrt(np.diagonal(covariance)[:4])
     front, rear = np.array([0.5, 0.5, 0, 0]), np.array([0, 0, 0.5, 0.5])
     np.testing.assert_allclose(levels[:3], [0.8, 0.55, load @ x[:4]], rtol=1e-14)
-    np.testing.assert_allclose(levels[3:6], np.sqrt([front @ p @ front, rear @ p @ rear,
-                                                     load @ p @ load]), rtol=1e-12)
+    np.testing.assert_allclose(levels[3:6], [front @ sigma, rear @ sigma, load @ sigma],
+                               rtol=1e-14)
     assert levels[L_MU_IN_USE] == 0.31
-    # the correlation counts: fully correlated wheels make a road as uncertain as a wheel
+    # never below what P's own correlation gives
+    p = covariance[:4, :4]
+    for w, std in zip((front, rear, load), levels[3:6], strict=True):
+        assert std >= math.sqrt(w @ p @ w)
+    # fully correlated wheels: P's std and the bound agree
     together = np.full((6, 6), 0.04)
     write_levels(x, together, load, 0.0, axle_weights(), levels)
     np.testing.assert_allclose(levels[3:6], 0.2, rtol=1e-12)
 
 
+def test_a_road_known_far_better_than_its_wheels_keeps_their_std() -> None:
+    # four wheels at mu 0.9, each std 0.1, above the tyre shape's floor (0.1 share: 0.09),
+    # that move against each other: P holds their mean at std 0.005, far below the shape's
+    # floor and below what an error common to the four wheels can be
+    x = np.array([0.9, 0.9, 0.9, 0.9, 0.1])
+    common = np.full(4, 0.5)  # unit vector
+    p_mu = 1e-4 * np.outer(common, common) + (0.04 - 1e-4) / 3 * (np.eye(4)
+                                                                  - np.outer(common, common))
+    covariance = np.zeros((5, 5))
+    covariance[:4, :4] = p_mu
+    covariance[4, 4] = 0.09
+    road = np.full(4, 0.25)
+    np.testing.assert_allclose(np.diagonal(p_mu), 0.01, rtol=1e-12)
+    assert math.sqrt(road @ p_mu @ road) == pytest.approx(0.005, rel=1e-9)
+    levels = np.zeros(L_SIZE)
+    write_levels(x, covariance, road, 0.0, axle_weights(), levels)
+    np.testing.assert_allclose(levels[:3], 0.9, rtol=1e-14)
+    np.testing.assert_allclose(levels[3:6], 0.1, rtol=1e-12)
+
+
 def test_the_prior_levels_of_an_estimator() -> None:
     e = MuEstimator(VehicleParameters(), TyreParameters(), EstimatorSettings(model="exact"))
     s = EstimatorSettings()
-    # independent wheels +-0.25: an axle's mean is +-0.25 / sqrt(2)
+    # independent wheels +-0.25 say nothing of a bias common to them: every level +-0.25
     np.testing.assert_allclose(e.levels[:3], s.mu_initial)
-    np.testing.assert_allclose(e.levels[3:5], s.mu_initial_std / math.sqrt(2.0))
-    assert s.mu_initial_std / 2.0 <= e.levels[5] < e.levels[3]  # unequal loads weigh
+    np.testing.assert_allclose(e.levels[3:6], s.mu_initial_std, rtol=1e-12)
 
 
 def test_one_half_space_projection_is_the_closed_form() -> None:

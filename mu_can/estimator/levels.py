@@ -1,9 +1,17 @@
 """The axle and road levels of the estimate: linear combinations of the four wheels' mu.
 
-What the body's accelerations identify best is not one wheel but sums of their forces. Each
-level is l = w . mu with var(l) = w^T P w over the full covariance of the four mu states, so
-the wheels' correlation counts: four wheels each +-0.2 but moving together make a road
-+-0.2, not +-0.1.
+Each level is l = w . mu, its std sum_i w_i sigma_i: the std of wheels fully correlated, the
+most that their stds allow (sqrt(w^T P w) never exceeds it). What the body's accelerations
+identify best are sums of the wheels' forces, and P's w^T P w says so; but it holds only the
+correlation the model gives the wheels. What the model lacks (the tyre's shape and its
+stiffness, the speed's scale: one error per car or per axle) biases every wheel alike, and
+that error does not average out over a level's wheels. Measured on the honesty benchmark's
+paper_dry and split_mu cells on a flat road (80 cells): with sqrt(w^T P w), the road's
+2-sigma coverage fell below 95 % in 54 cells and the road was confidently wrong in 9 (on a
+split road, four wheels each within their 2 std made a road 2.6 std low); with half the
+fully correlated variance as a floor, in 22 and 0; with the full, in 6 and 0, each a cell
+whose wheels fail too. The wheels' own std already holds the tyre shape's floor
+(:mod:`~mu_can.estimator.shape_error`), and so every level holds it too.
 
 - An axle is the plain mean of its two wheels.
 - The road is the load-weighted mean, w_i = F_zi / sum F_z: at the limit the car's
@@ -38,15 +46,14 @@ N_LEVELS = 3
 def level(
     x: NDArray[np.float64], covariance: NDArray[np.float64], w: NDArray[np.float64]
 ) -> tuple[float, float]:
-    """Mean w . mu and std sqrt(w^T P w) of the combination ``w`` (4,) of the mu states, the
-    first four of ``x`` and ``covariance``."""
+    """Mean w . mu and std sum_i w_i sigma_i (module docstring) of the combination ``w`` (4,),
+    non-negative, of the mu states, the first four of ``x`` and ``covariance``."""
     mean = 0.0
-    variance = 0.0
+    std = 0.0
     for i in range(4):
         mean += w[i] * x[i]
-        for j in range(4):
-            variance += w[i] * covariance[i, j] * w[j]
-    return mean, math.sqrt(max(variance, 0.0))
+        std += w[i] * math.sqrt(max(covariance[i, i], 0.0))
+    return mean, std
 
 
 @numba.njit(cache=True, nogil=True)
