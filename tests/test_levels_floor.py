@@ -28,12 +28,14 @@ from mu_can.estimator.levels import L_MU_IN_USE, L_SIZE, axle_weights, write_lev
 from mu_can.estimator.multiple_model import MultipleModelEstimator
 from mu_can.estimator.settings import pack_settings
 from mu_can.estimator.status import NOT_EXCITED_ANY
+from mu_can.evaluation.honesty import COLUMN_NAMES, read_level_table, read_level_truth
 from mu_can.filters.projection import project_onto_halfspaces
 from mu_can.loop.estimate_table import HEADER
 from mu_can.loop.pipeline import Pipeline
 from mu_can.loop.replay import Replayer
 from mu_can.simulation import simulate
 from mu_can.simulation.sensor_profile import SENSOR_PROFILES
+from mu_can.simulation.vehicles import BENCH_VEHICLES, write_config
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     TyreParameters,
@@ -304,3 +306,23 @@ def test_the_table_has_the_interface_columns_and_reads_back_by_name(tmp_path) ->
         assert 0.0 < v["std_road"] <= max(v[f"std_{w}"] for w in ("fl", "fr", "rl", "rr"))
         assert v["mu_in_use"] <= min(wheels) + 1e-5
     assert max(float(r["mu_in_use"]) for r in rows) > 0.0
+
+
+def test_braking_on_a_split_road_the_road_s_std_covers_the_mean_of_its_sides(tmp_path) -> None:
+    # a spec-sheet config (no tyre data, stiffnesses +30/-30 % off) on a Magic Formula tyre:
+    # every wheel within its own 2 std, but all biased alike; on P's correlation alone the
+    # road lay up to 2.9 std below the truth, 0.41 +- 0.06 on a road of 0.6, while braking
+    log = tmp_path / "split.log"
+    assert main(["simulate", "--scenario", "split_mu", "--vehicle", "sedan", "--tyre",
+                 "summer_touring", "--sensors", "ideal", "--friction-scaling", "peak",
+                 "--seed", "0", "--out", str(log)]) == 0
+    config = write_config(BENCH_VEHICLES["sedan"], tmp_path / "spec.yaml", None, (0.3, -0.3))
+    table = tmp_path / "split.csv"
+    assert main(["replay", str(log), "--config", str(config), "--out", str(table)]) == 0
+    estimate = read_level_table(table)
+    truth = read_level_truth(tmp_path / "split.truth.csv", estimate.t)
+    road = COLUMN_NAMES.index("road")
+    braking = truth.in_use[:, road] > 0.2
+    assert braking.mean() > 0.3
+    error = estimate.mu[:, road] - truth.mu[:, road]
+    assert np.all(np.abs(error[braking]) <= 2.0 * estimate.std[braking, road])

@@ -8,7 +8,7 @@ stiffness, the speed's scale: one error per car or per axle) biases every wheel 
 that error does not average out over a level's wheels. Measured on the honesty benchmark's
 paper_dry and split_mu cells on a flat road (80 cells): with sqrt(w^T P w), the road's
 2-sigma coverage fell below 95 % in 54 cells and the road was confidently wrong in 9 (on a
-split road, four wheels each within their 2 std made a road 2.6 std low); with half the
+split road, four wheels each within their 2 std made a road up to 2.9 std low); with half the
 fully correlated variance as a floor, in 22 and 0; with the full, in 6 and 0, each a cell
 whose wheels fail too. The wheels' own std already holds the tyre shape's floor
 (:mod:`~mu_can.estimator.shape_error`), and so every level holds it too.
