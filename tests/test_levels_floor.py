@@ -28,12 +28,14 @@ from mu_can.estimator.levels import L_MU_IN_USE, L_SIZE, axle_weights, write_lev
 from mu_can.estimator.multiple_model import MultipleModelEstimator
 from mu_can.estimator.settings import pack_settings
 from mu_can.estimator.status import NOT_EXCITED_ANY
+from mu_can.evaluation.honesty import COLUMN_NAMES, read_level_table, read_level_truth
 from mu_can.filters.projection import project_onto_halfspaces
 from mu_can.loop.estimate_table import HEADER
 from mu_can.loop.pipeline import Pipeline
 from mu_can.loop.replay import Replayer
 from mu_can.simulation import simulate
 from mu_can.simulation.sensor_profile import SENSOR_PROFILES
+from mu_can.simulation.vehicles import BENCH_VEHICLES, write_config
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     TyreParameters,
@@ -74,32 +76,55 @@ def _random_covariance(rng: np.random.Generator, n: int) -> np.ndarray:
     return root @ root.T + np.eye(n) * 1e-3
 
 
-def test_levels_are_the_means_and_their_variance_is_w_p_w() -> None:
+def test_levels_are_the_means_with_the_std_of_fully_correlated_wheels() -> None:
     rng = np.random.default_rng(7)
     x = np.array([0.9, 0.7, 0.5, 0.6, 0.1, 0.02])
     covariance = _random_covariance(rng, 6)
     load = np.array([0.3, 0.2, 0.25, 0.25])
     levels = np.zeros(L_SIZE)
     write_levels(x, covariance, load, 0.31, axle_weights(), levels)
-    p = covariance[:4, :4]
+    sigma = np.sqrt(np.diagonal(covariance)[:4])
     front, rear = np.array([0.5, 0.5, 0, 0]), np.array([0, 0, 0.5, 0.5])
     np.testing.assert_allclose(levels[:3], [0.8, 0.55, load @ x[:4]], rtol=1e-14)
-    np.testing.assert_allclose(levels[3:6], np.sqrt([front @ p @ front, rear @ p @ rear,
-                                                     load @ p @ load]), rtol=1e-12)
+    np.testing.assert_allclose(levels[3:6], [front @ sigma, rear @ sigma, load @ sigma],
+                               rtol=1e-14)
     assert levels[L_MU_IN_USE] == 0.31
-    # the correlation counts: fully correlated wheels make a road as uncertain as a wheel
+    # never below what P's own correlation gives
+    p = covariance[:4, :4]
+    for w, std in zip((front, rear, load), levels[3:6], strict=True):
+        assert std >= math.sqrt(w @ p @ w)
+    # fully correlated wheels: P's std and the bound agree
     together = np.full((6, 6), 0.04)
     write_levels(x, together, load, 0.0, axle_weights(), levels)
     np.testing.assert_allclose(levels[3:6], 0.2, rtol=1e-12)
 
 
+def test_a_road_known_far_better_than_its_wheels_keeps_their_std() -> None:
+    # four wheels at mu 0.9, each std 0.1, above the tyre shape's floor (0.1 share: 0.09),
+    # that move against each other: P holds their mean at std 0.005, far below the shape's
+    # floor and below what an error common to the four wheels can be
+    x = np.array([0.9, 0.9, 0.9, 0.9, 0.1])
+    common = np.full(4, 0.5)  # unit vector
+    p_mu = 1e-4 * np.outer(common, common) + (0.04 - 1e-4) / 3 * (np.eye(4)
+                                                                  - np.outer(common, common))
+    covariance = np.zeros((5, 5))
+    covariance[:4, :4] = p_mu
+    covariance[4, 4] = 0.09
+    road = np.full(4, 0.25)
+    np.testing.assert_allclose(np.diagonal(p_mu), 0.01, rtol=1e-12)
+    assert math.sqrt(road @ p_mu @ road) == pytest.approx(0.005, rel=1e-9)
+    levels = np.zeros(L_SIZE)
+    write_levels(x, covariance, road, 0.0, axle_weights(), levels)
+    np.testing.assert_allclose(levels[:3], 0.9, rtol=1e-14)
+    np.testing.assert_allclose(levels[3:6], 0.1, rtol=1e-12)
+
+
 def test_the_prior_levels_of_an_estimator() -> None:
     e = MuEstimator(VehicleParameters(), TyreParameters(), EstimatorSettings(model="exact"))
     s = EstimatorSettings()
-    # independent wheels +-0.25: an axle's mean is +-0.25 / sqrt(2)
+    # independent wheels +-0.25 say nothing of a bias common to them: every level +-0.25
     np.testing.assert_allclose(e.levels[:3], s.mu_initial)
-    np.testing.assert_allclose(e.levels[3:5], s.mu_initial_std / math.sqrt(2.0))
-    assert s.mu_initial_std / 2.0 <= e.levels[5] < e.levels[3]  # unequal loads weigh
+    np.testing.assert_allclose(e.levels[3:6], s.mu_initial_std, rtol=1e-12)
 
 
 def test_one_half_space_projection_is_the_closed_form() -> None:
@@ -281,3 +306,23 @@ def test_the_table_has_the_interface_columns_and_reads_back_by_name(tmp_path) ->
         assert 0.0 < v["std_road"] <= max(v[f"std_{w}"] for w in ("fl", "fr", "rl", "rr"))
         assert v["mu_in_use"] <= min(wheels) + 1e-5
     assert max(float(r["mu_in_use"]) for r in rows) > 0.0
+
+
+def test_braking_on_a_split_road_the_road_s_std_covers_the_mean_of_its_sides(tmp_path) -> None:
+    # a spec-sheet config (no tyre data, stiffnesses +30/-30 % off) on a Magic Formula tyre:
+    # every wheel within its own 2 std, but all biased alike; on P's correlation alone the
+    # road lay up to 2.9 std below the truth, 0.41 +- 0.06 on a road of 0.6, while braking
+    log = tmp_path / "split.log"
+    assert main(["simulate", "--scenario", "split_mu", "--vehicle", "sedan", "--tyre",
+                 "summer_touring", "--sensors", "ideal", "--friction-scaling", "peak",
+                 "--seed", "0", "--out", str(log)]) == 0
+    config = write_config(BENCH_VEHICLES["sedan"], tmp_path / "spec.yaml", None, (0.3, -0.3))
+    table = tmp_path / "split.csv"
+    assert main(["replay", str(log), "--config", str(config), "--out", str(table)]) == 0
+    estimate = read_level_table(table)
+    truth = read_level_truth(tmp_path / "split.truth.csv", estimate.t)
+    road = COLUMN_NAMES.index("road")
+    braking = truth.in_use[:, road] > 0.2
+    assert braking.mean() > 0.3
+    error = estimate.mu[:, road] - truth.mu[:, road]
+    assert np.all(np.abs(error[braking]) <= 2.0 * estimate.std[braking, road])
