@@ -1,5 +1,6 @@
 """The tyre keys as priors: the learnt stiffness factors, their consider term, the shape's
-floor, a config without ``tyre:``, and near-limit drives on held-out tyres."""
+floor and its reported mid-range error, a config without ``tyre:``, and near-limit drives on
+held-out tyres."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mu_can.cli.main import main
+from mu_can.estimator.levels import L_SIZE, L_STD_FRONT, L_STD_ROAD
 from mu_can.estimator.settings import (
     C_RATE_HZ,
     C_SHAPE_ERROR_SHARE,
@@ -24,7 +26,7 @@ from mu_can.estimator.settings import (
     EstimatorSettings,
     pack_settings,
 )
-from mu_can.estimator.shape_error import hold_shape_floor
+from mu_can.estimator.shape_error import MID_RANGE_RATIO, hold_shape_floor, report_shape_bias
 from mu_can.estimator.stiffness import (
     K_COV,
     K_JACOBIAN,
@@ -38,10 +40,24 @@ from mu_can.estimator.stiffness import (
 )
 from mu_can.evaluation import read_estimate_table, read_truth_table
 from mu_can.evaluation.accuracy import TruthSeries, truth_at
+from mu_can.simulation.tyre import TYRE_FAMILY, FrictionScaling, slip_stiffnesses, tyre_forces_array
 from mu_can.simulation.vehicles import BENCH_VEHICLES, write_config
-from mu_can.vehicle.kernels import U_FZ, U_ROAD_WHEEL_ANGLE, U_SIZE, U_VX, U_WHEEL_SPEED, U_YAW_RATE
+from mu_can.vehicle.kernels import (
+    U_FZ,
+    U_ROAD_WHEEL_ANGLE,
+    U_SIZE,
+    U_VX,
+    U_WHEEL_SPEED,
+    U_YAW_RATE,
+    dugoff_forces,
+)
 from mu_can.vehicle.kernels import vertical_loads as kernel_loads
-from mu_can.vehicle.parameters import TyreParameters, VehicleParameters, pack_parameters
+from mu_can.vehicle.parameters import (
+    DUGOFF_SHAPE_ERROR_SHARE,
+    TyreParameters,
+    VehicleParameters,
+    pack_parameters,
+)
 from tests.oracles import tyre_prior as oracle
 from tests.oracles import vehicle_model
 
@@ -140,6 +156,68 @@ def test_shape_floor_matches_its_oracle(mus, reference, variances, share):
     assert held == raised
     assert np.all(np.sqrt(np.diagonal(covariance)[:4])
                   >= share * np.maximum(mus, reference) * (1 - 1e-12))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0.05, 1.3), min_size=4, max_size=4),
+       st.lists(st.floats(0.0, 1.3), min_size=4, max_size=4),
+       st.lists(st.floats(1e-6, 0.06), min_size=4, max_size=4), st.floats(0.0, 0.3))
+def test_reported_shape_bias_matches_its_oracle(mus, reference, variances, share):
+    c = pack_settings(EstimatorSettings(), 100.0, "front")
+    c[C_SHAPE_ERROR_SHARE] = share
+    x = np.array([*mus, 0.1])
+    covariance = np.diag([*variances, 0.09])
+    std = np.sqrt(np.array(variances))
+    levels = np.zeros(L_SIZE)
+    levels[L_STD_FRONT : L_STD_ROAD + 1] = np.sqrt([0.5 * sum(variances[:2]),
+                                                    0.5 * sum(variances[2:]),
+                                                    0.25 * sum(variances)])
+    before = levels.copy()
+    expected_std, expected_levels = oracle.reported_shape_bias(
+        MID_RANGE_RATIO * share, x, covariance, np.array(reference), std,
+        levels[L_STD_FRONT : L_STD_ROAD + 1])
+    report_shape_bias(c, x, covariance, np.array(reference), std, levels)
+    np.testing.assert_allclose(std, expected_std, rtol=1e-12)
+    np.testing.assert_allclose(levels[L_STD_FRONT : L_STD_ROAD + 1], expected_levels, rtol=1e-12)
+    # the means, the filter's covariance and the floor are the filter's own
+    np.testing.assert_array_equal(np.delete(levels, range(L_STD_FRONT, L_STD_ROAD + 1)),
+                                  np.delete(before, range(L_STD_FRONT, L_STD_ROAD + 1)))
+    np.testing.assert_array_equal(covariance, np.diag([*variances, 0.09]))
+    assert np.all(std >= MID_RANGE_RATIO * share * np.maximum(mus, reference) * (1 - 1e-12))
+
+
+def _dugoff_mu_error(tyre_name: str, axis: int, utilisation: float) -> float:
+    """Relative error of the mu that Dugoff's curve (at the tyre's own stiffness) reads from a
+    Magic Formula tyre's force at ``utilisation`` of its peak, at the slip it takes, in pure
+    longitudinal (``axis`` 0) or lateral (1) slip, mu 0.9 at the nominal load."""
+    tyre, mu = TYRE_FAMILY[tyre_name], 0.9
+    fz = tyre.nominal_load_n
+    slips = np.linspace(1e-5, 0.3, 6000)
+    kappa, alpha = (slips, 0.0) if axis == 0 else (0.0, slips)
+    force = tyre_forces_array(kappa, alpha, fz, mu, FrictionScaling.PEAK, tyre)[axis]
+    target = utilisation * force.max()
+    slip = slips[np.argmax(force >= target)]
+    kx, ky = slip_stiffnesses(fz, tyre.pack())
+    low, high = target / fz, 3.0
+    for _ in range(60):  # Dugoff's force grows with mu: bisect for the mu that gives target
+        mid = 0.5 * (low + high)
+        args = (slip, 0.0) if axis == 0 else (0.0, slip)
+        f = dugoff_forces(mid, fz, args[1], args[0], kx / fz, ky / fz, False)[axis]
+        low, high = (low, mid) if f >= target else (mid, high)
+    return high / mu - 1.0
+
+
+@pytest.mark.parametrize("tyre_name", sorted(TYRE_FAMILY))
+def test_dugoff_reads_the_family_tyres_low_below_the_limit_within_the_reported_std(tyre_name):
+    share = DUGOFF_SHAPE_ERROR_SHARE
+    for axis in (0, 1):
+        errors = {u: _dugoff_mu_error(tyre_name, axis, u) for u in (0.5, 0.6, 0.8, 0.9, 1.0)}
+        # half the peak force reads 20-25 % low: beyond the filter's two sigma, within the
+        # reported two sigma
+        assert -2.0 * MID_RANGE_RATIO * share <= errors[0.5] < -2.0 * share, errors
+        assert errors[0.6] < 0.0, errors
+        # near the limit it reads high, within the filter's own two sigma
+        assert all(0.0 < errors[u] <= 2.0 * share for u in (0.8, 0.9, 1.0)), errors
 
 
 def _without_tyre(config: Path) -> Path:

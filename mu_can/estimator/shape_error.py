@@ -13,15 +13,33 @@ common to the four wheels, so the axles' and the road's std keep it too::
 
 ``share`` is :attr:`~mu_can.vehicle.parameters.TyreParameters.shape_error_share` (0 with rig
 curves, which are the tyre's own shape).
+
+Near the limit Dugoff reads high; below it, low, and by more. Its force is linear in slip up
+to half the peak, a Magic Formula tyre's bends from the start: the slip a measured tyre needs
+for a force is more than Dugoff's line gives, which Dugoff explains only as a tyre saturating
+at a lower mu. Fitted to each of the bench's family tyres at its own stiffness, in pure
+longitudinal and pure lateral slip, Dugoff reads mu 20-25 % low at half the peak force, 9-14 %
+low at 60 %, and 4-18 % high from 80 % to the peak. The filter learns through the near-limit
+error only (in P, above): with the mid-range one in P too, its common part couples the wheels,
+and on a split road the low side follows the high side down (measured: a wheel below the
+friction it uses in a third of the steps). The mid-range error is reported instead
+(:func:`report_shape_bias`): the std and the levels' std carry it, the filter's gain does not.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
+from mu_can.estimator.levels import L_STD_FRONT, N_LEVELS
 from mu_can.estimator.settings import C_SHAPE_ERROR_SHARE
+
+MID_RANGE_RATIO = 2.0
+"""The one-sigma shape error below the limit over that near it, per mu [1]: 0.2 with the
+generic share's 0.1 puts the mid range's 20-25 % low (half the peak force) within two sigma."""
 
 
 @numba.njit(cache=True, nogil=True)
@@ -44,3 +62,27 @@ def hold_shape_floor(
         for j in range(4):
             covariance[i, j] += deficit
     return True
+
+
+@numba.njit(cache=True, nogil=True)
+def report_shape_bias(
+    c: NDArray[np.float64], x: NDArray[np.float64], covariance: NDArray[np.float64],
+    reference: NDArray[np.float64], std: NDArray[np.float64], levels: NDArray[np.float64],
+) -> None:
+    """Widen the reported ``std`` (4,) and the levels' std in ``levels`` (module docstring):
+    the wheels' variance raised by d = max_w((r share max(mu_w, ref_w))^2 - P_ww, 0) in
+    common, r = :data:`MID_RANGE_RATIO`, which every level's variance gains whole since its
+    weights sum to 1. ``std`` and ``levels`` must hold the filter's own (``covariance``'s)."""
+    share = MID_RANGE_RATIO * c[C_SHAPE_ERROR_SHARE]
+    if share == 0.0:
+        return
+    deficit = 0.0
+    for w in range(4):
+        floor_std = share * max(x[w], reference[w])
+        deficit = max(deficit, floor_std * floor_std - covariance[w, w])
+    if deficit <= 0.0:
+        return
+    for w in range(4):
+        std[w] = math.sqrt(covariance[w, w] + deficit)
+    for k in range(L_STD_FRONT, L_STD_FRONT + N_LEVELS):
+        levels[k] = math.sqrt(levels[k] * levels[k] + deficit)

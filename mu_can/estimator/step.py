@@ -5,8 +5,10 @@ kernels; run as one, the step costs a quarter less. The kernels are those the pa
 own (:func:`~mu_can.estimator.conditioning.condition_step`, the filter's
 :func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`,
 :func:`~mu_can.vehicle.kernels.measure_points_scaled`,
-:func:`~mu_can.estimator.excitation.assess_update`), then the floor held and the levels
-written (:mod:`~mu_can.estimator.floor`, :mod:`~mu_can.estimator.levels`), called in the
+:func:`~mu_can.estimator.excitation.assess_update`), then the floor held, the levels
+written and the shape's mid-range error added to the reported stds
+(:mod:`~mu_can.estimator.floor`, :mod:`~mu_can.estimator.levels`,
+:func:`~mu_can.estimator.shape_error.report_shape_bias`), called in the
 same order on the same buffers, so the result is theirs bit for bit. A filter that fails or
 diverges restarts from its prior inside the step too: a rare path that called a kernel from
 Python would load it from the cache at its first use, inside some later loop period. Raising
@@ -38,7 +40,7 @@ from mu_can.estimator.settings import (
     C_NORMALISED,
     C_VY_INDEX,
 )
-from mu_can.estimator.shape_error import hold_shape_floor
+from mu_can.estimator.shape_error import hold_shape_floor, report_shape_bias
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.stiffness import K_SCALES, add_stiffness_uncertainty, learn_stiffness
 from mu_can.estimator.vehicle_speed import V_VARIANCE
@@ -181,6 +183,7 @@ def estimate_step(
         for w in range(4):
             std[w] = math.sqrt(covariance[w, w])
         write_levels(x, covariance, load_weights, floor, axle_weights, levels)
+        report_shape_bias(c, x, covariance, excitation_reference, std, levels)
         return flags | _NOT_EXCITED_ANY, math.nan, math.nan, predicted, 0
     normalised = c[C_NORMALISED] != 0.0
     vy_index = int(c[C_VY_INDEX])
@@ -221,4 +224,5 @@ def estimate_step(
     flags |= assess_update(x, covariance, at_bound, p, u, c, r_cov, x_eval, mu_jacobian, std,
                            excitation_reference)
     write_levels(x, covariance, load_weights, floor, axle_weights, levels)
+    report_shape_bias(c, x, covariance, excitation_reference, std, levels)
     return flags, nis, log_likelihood, predicted, updated

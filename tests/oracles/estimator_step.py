@@ -26,7 +26,7 @@ from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
-from mu_can.estimator.shape_error import hold_shape_floor
+from mu_can.estimator.shape_error import hold_shape_floor, report_shape_bias
 from mu_can.estimator.status import (
     DISCARDS_LEARNT,
     NO_UPDATE,
@@ -121,6 +121,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             e._excitation_reference,
         )
     write_levels(f.x, f.P, e._load_weights, floor, e._axle_weights, e.levels)
+    report_shape_bias(e._c, f.x, f.P, e._excitation_reference, e.std, e.levels)
     if flags & DISCARDS_LEARNT:  # inputs that may have taught it falsehoods
         e.discard_learnt()
     elif flags & Status.FILTER_RESET:

@@ -1,6 +1,6 @@
 """Plain-numpy oracles of the tyre prior's kernels: the stiffness factors' consider term and
-learning (:mod:`mu_can.estimator.stiffness`), and the force shape's floor
-(:mod:`mu_can.estimator.shape_error`), written from their module docstrings."""
+learning (:mod:`mu_can.estimator.stiffness`), and the force shape's floor and reported
+mid-range error (:mod:`mu_can.estimator.shape_error`), written from their module docstrings."""
 
 from __future__ import annotations
 
@@ -64,3 +64,15 @@ def shape_floor(share: float, x: Array, covariance: Array, reference: Array) -> 
                               - np.diagonal(covariance)[:4]))
     covariance[:4, :4] += deficit
     return covariance
+
+
+def reported_shape_bias(share: float, x: Array, covariance: Array, reference: Array,
+                        std: Array, levels_std: Array) -> tuple[Array, Array]:
+    """The reported std (4,) and levels' std (3,), each variance raised by
+    d = max_w((share max(mu_w, ref_w))^2 - P_ww, 0) where d > 0."""
+    deficit = max(0.0, np.max((share * np.maximum(x[:4], reference)) ** 2
+                              - np.diagonal(covariance)[:4]))
+    if deficit == 0.0:
+        return std.copy(), levels_std.copy()
+    return (np.sqrt(np.diagonal(covariance)[:4] + deficit),
+            np.sqrt(levels_std**2 + deficit))
