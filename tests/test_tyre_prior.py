@@ -272,17 +272,14 @@ def _near_limit(tmp_path: Path, vehicle: str, tyre: str, scenario: str, prior: b
     return coverage, confidently_wrong
 
 
-@pytest.mark.parametrize(("vehicle", "tyre", "reached"), [
-    ("sedan", "all_season", [0.85, 0.93, 0.98, 0.98]),
-    ("awd", "light_truck", [0.82, 0.87, 0.87, 0.89]),
-])
+@pytest.mark.parametrize(("vehicle", "tyre"), [("sedan", "all_season"), ("awd", "light_truck")])
 def test_near_limit_drives_on_held_out_tyres_are_covered_and_never_confidently_wrong(
-    tmp_path, vehicle, tyre, reached
+    tmp_path, vehicle, tyre
 ):
-    # the level each wheel reaches on paper_dry (ideal sensors), not yet the 95 % goal; the
-    # stiffnesses and shape taken as exact cover the front-left wheel far less
+    # every wheel meets the 95 % goal on paper_dry (ideal sensors); the stiffnesses and shape
+    # taken as exact cover the front-left wheel far less
     coverage, confidently_wrong = _near_limit(tmp_path, vehicle, tyre, "paper_dry", True)
     assert np.all(confidently_wrong == 0.0)
-    assert np.all(coverage >= reached), coverage
+    assert np.all(coverage >= 0.95), coverage
     old_coverage, _ = _near_limit(tmp_path, vehicle, tyre, "paper_dry", False)
     assert coverage.min() > old_coverage.min() + 0.1, (coverage, old_coverage)
