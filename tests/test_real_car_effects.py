@@ -146,14 +146,11 @@ config's (or the plant's vehicle and tyre)."""
 
 XFAIL: dict[tuple[str, str], str] = {
     ("grade_6%", "paper_dry"): (
-        "fl fr front road mu+2std<0.6 at low use 1.5-1.8%, rear 1.5%; rear and road "
-        "confidently wrong 0.2%: a sustained climb's drive force read through the generic "
-        "longitudinal stiffness looks like low friction"),
+        "front mu+2std<0.6 at low use 1.5%, road 0.5%: a sustained climb's drive force read "
+        "through the generic longitudinal stiffness looks like low friction"),
     ("flipped_YAW_RATE", "paper_dry"): (
-        "fl fr front road mu+2std<0.6 at low use 9.1-9.2%: the front falls at the turn's "
-        "entry, before v_x r is large enough to weigh the sign"),
-    ("flipped_SPEED", "paper_dry"): (
-        "every wheel and level mu+2std<0.6 at low use 6.1-7.0%"),
+        "fr front mu+2std<0.6 at low use 9.0-9.1%: the front falls at the turn's entry, "
+        "before v_x r is large enough to weigh the sign"),
 }
 """What today's estimator fails, as measured (seed 1): (effect, scenario) -> the share of the
 steps each level is dishonest in. ``none`` shows what the spec-sheet config does on the

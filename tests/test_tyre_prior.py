@@ -211,11 +211,12 @@ def _dugoff_mu_error(tyre_name: str, axis: int, utilisation: float) -> float:
 def test_dugoff_reads_the_family_tyres_low_below_the_limit_within_the_reported_std(tyre_name):
     share = DUGOFF_SHAPE_ERROR_SHARE
     for axis in (0, 1):
-        errors = {u: _dugoff_mu_error(tyre_name, axis, u) for u in (0.5, 0.6, 0.8, 0.9, 1.0)}
-        # half the peak force reads 20-25 % low: beyond the filter's two sigma, within the
-        # reported two sigma
-        assert -2.0 * MID_RANGE_RATIO * share <= errors[0.5] < -2.0 * share, errors
-        assert errors[0.6] < 0.0, errors
+        errors = {u: _dugoff_mu_error(tyre_name, axis, u)
+                  for u in (0.4, 0.5, 0.6, 0.8, 0.9, 1.0)}
+        # from 40 % of the peak force to 60 % it reads low, beyond the filter's two sigma
+        # there (at half the peak by 20-25 %) but within the reported two sigma
+        assert all(-2.0 * MID_RANGE_RATIO * share <= errors[u] < 0.0 for u in (0.4, 0.5, 0.6))
+        assert errors[0.5] < -2.0 * share, errors
         # near the limit it reads high, within the filter's own two sigma
         assert all(0.0 < errors[u] <= 2.0 * share for u in (0.8, 0.9, 1.0)), errors
 

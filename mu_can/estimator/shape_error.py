@@ -18,8 +18,9 @@ Near the limit Dugoff reads high; below it, low, and by more. Its force is linea
 to half the peak, a Magic Formula tyre's bends from the start: the slip a measured tyre needs
 for a force is more than Dugoff's line gives, which Dugoff explains only as a tyre saturating
 at a lower mu. Fitted to each of the bench's family tyres at its own stiffness, in pure
-longitudinal and pure lateral slip, Dugoff reads mu 20-25 % low at half the peak force, 9-14 %
-low at 60 %, and 4-18 % high from 80 % to the peak. The filter learns through the near-limit
+longitudinal and pure lateral slip, Dugoff reads mu 48-51 % low at 30 % of the peak force,
+33-37 % at 40 %, 20-25 % at half the peak, 9-14 % at 60 %, and 4-18 % high from 80 % to the
+peak. The filter learns through the near-limit
 error only (in P, above): with the mid-range one in P too, its common part couples the wheels,
 and on a split road the low side follows the high side down (measured: a wheel below the
 friction it uses in a third of the steps). The mid-range error is reported instead
@@ -37,9 +38,10 @@ from mu_can import lazy_numba as numba
 from mu_can.estimator.levels import L_STD_FRONT, N_LEVELS
 from mu_can.estimator.settings import C_SHAPE_ERROR_SHARE
 
-MID_RANGE_RATIO = 2.0
-"""The one-sigma shape error below the limit over that near it, per mu [1]: 0.2 with the
-generic share's 0.1 puts the mid range's 20-25 % low (half the peak force) within two sigma."""
+MID_RANGE_RATIO = 2.5
+"""The one-sigma shape error below the limit over that near it, per mu [1]: 0.25 with the
+generic share's 0.1 puts the error from 40 % of the peak force up (34-37 % low there) within
+two sigma, and nearly all of it at 30 % (48-51 % low)."""
 
 
 @numba.njit(cache=True, nogil=True)
