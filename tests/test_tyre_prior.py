@@ -40,6 +40,7 @@ from mu_can.estimator.stiffness import (
 )
 from mu_can.evaluation import read_estimate_table, read_truth_table
 from mu_can.evaluation.accuracy import TruthSeries, truth_at
+from mu_can.evaluation.honesty import read_level_table, read_level_truth, score_honesty
 from mu_can.simulation.tyre import TYRE_FAMILY, FrictionScaling, slip_stiffnesses, tyre_forces_array
 from mu_can.simulation.vehicles import BENCH_VEHICLES, write_config
 from mu_can.vehicle.kernels import (
@@ -284,3 +285,21 @@ def test_near_limit_drives_on_held_out_tyres_are_covered_and_never_confidently_w
     assert np.all(coverage >= 0.95), coverage
     old_coverage, _ = _near_limit(tmp_path, vehicle, tyre, "paper_dry", False)
     assert coverage.min() > old_coverage.min() + 0.1, (coverage, old_coverage)
+
+
+def test_a_split_mu_stop_is_covered_at_every_level(tmp_path):
+    # spec-sheet config 30 % off in both stiffnesses; the road's band held Dugoff's error
+    # below the limit out and covered the truth in 70 % of the steps
+    config = write_config(BENCH_VEHICLES["sedan"], tmp_path / "c.yaml", None, (0.3, -0.3))
+    log = tmp_path / "x.log"
+    assert _quiet(["simulate", "--scenario", "split_mu", "--duration", "10", "--vehicle",
+                   "sedan", "--tyre", "summer_touring", "--sensors", "ideal",
+                   "--out", str(log)])[0] == 0
+    assert _quiet(["replay", str(log), "--config", str(config),
+                   "--out", str(tmp_path / "x.csv")])[0] == 0
+    table = read_level_table(tmp_path / "x.csv")
+    scores = score_honesty(table, read_level_truth(tmp_path / "x.truth.csv", table.t))
+    for level, columns in scores.items():
+        for column in columns:
+            assert column.coverage >= 0.95, (level, column)
+            assert column.confidently_wrong == 0.0, (level, column)
