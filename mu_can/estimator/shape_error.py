@@ -20,11 +20,11 @@ for a force is more than Dugoff's line gives, which Dugoff explains only as a ty
 at a lower mu. Fitted to each of the bench's family tyres at its own stiffness, in pure
 longitudinal and pure lateral slip, Dugoff reads mu 48-51 % low at 30 % of the peak force,
 33-37 % at 40 %, 20-25 % at half the peak, 9-14 % at 60 %, and 4-18 % high from 80 % to the
-peak. The filter learns through the near-limit
-error only (in P, above): with the mid-range one in P too, its common part couples the wheels,
-and on a split road the low side follows the high side down (measured: a wheel below the
-friction it uses in a third of the steps). The mid-range error is reported instead
-(:func:`report_shape_bias`): the std and the levels' std carry it, the filter's gain does not.
+peak. The filter learns through the near-limit error only (in P, above): with the mid-range
+one in P too, its common part couples the wheels, and on a split road the low side follows
+the high side down (measured: a wheel below the friction it uses in a third of the steps).
+The mid-range error is reported instead (:func:`report_shape_bias`): the std and the levels'
+std carry it, the filter's gain does not.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from mu_can.estimator.settings import C_SHAPE_ERROR_SHARE
 
 MID_RANGE_RATIO = 2.5
 """The one-sigma shape error below the limit over that near it, per mu [1]: 0.25 with the
-generic share's 0.1 puts the error from 40 % of the peak force up (34-37 % low there) within
+generic share's 0.1 puts the error from 40 % of the peak force up (33-37 % low there) within
 two sigma, and nearly all of it at 30 % (48-51 % low)."""
 
 
