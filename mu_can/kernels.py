@@ -77,7 +77,7 @@ ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
     "mu_can.vehicle.kernels.vertical_loads": (
         "UniTuple(float64, 4)", (_F1, "float64", "float64"),
     ),
-    "mu_can.estimator.levels.write_levels": ("none", (_F1, _F2, _F1, "float64", _F2, _F1)),
+    "mu_can.estimator.levels.write_levels": ("none", (_F1, _F1, _F1, "float64", _F2, _F1)),
     "mu_can.estimator.multiple_model.mix_estimates": (
         "none", ("float64", _READ_ONLY_F1, _F1, _READ_ONLY_F1, _F1, _F1, _F1),
     ),

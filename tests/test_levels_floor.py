@@ -82,8 +82,8 @@ def test_levels_are_the_means_with_the_std_of_fully_correlated_wheels() -> None:
     covariance = _random_covariance(rng, 6)
     load = np.array([0.3, 0.2, 0.25, 0.25])
     levels = np.zeros(L_SIZE)
-    write_levels(x, covariance, load, 0.31, axle_weights(), levels)
     sigma = np.sqrt(np.diagonal(covariance)[:4])
+    write_levels(x, sigma, load, 0.31, axle_weights(), levels)
     front, rear = np.array([0.5, 0.5, 0, 0]), np.array([0, 0, 0.5, 0.5])
     np.testing.assert_allclose(levels[:3], [0.8, 0.55, load @ x[:4]], rtol=1e-14)
     np.testing.assert_allclose(levels[3:6], [front @ sigma, rear @ sigma, load @ sigma],
@@ -95,28 +95,10 @@ def test_levels_are_the_means_with_the_std_of_fully_correlated_wheels() -> None:
         assert std >= math.sqrt(w @ p @ w)
     # fully correlated wheels: P's std and the bound agree
     together = np.full((6, 6), 0.04)
-    write_levels(x, together, load, 0.0, axle_weights(), levels)
+    assert all(math.sqrt(w @ together[:4, :4] @ w) == pytest.approx(0.2, rel=1e-12)
+               for w in (front, rear, load))
+    write_levels(x, np.sqrt(np.diagonal(together)[:4]), load, 0.0, axle_weights(), levels)
     np.testing.assert_allclose(levels[3:6], 0.2, rtol=1e-12)
-
-
-def test_a_road_known_far_better_than_its_wheels_keeps_their_std() -> None:
-    # four wheels at mu 0.9, each std 0.1, above the tyre shape's floor (0.1 share: 0.09),
-    # that move against each other: P holds their mean at std 0.005, far below the shape's
-    # floor and below what an error common to the four wheels can be
-    x = np.array([0.9, 0.9, 0.9, 0.9, 0.1])
-    common = np.full(4, 0.5)  # unit vector
-    p_mu = 1e-4 * np.outer(common, common) + (0.04 - 1e-4) / 3 * (np.eye(4)
-                                                                  - np.outer(common, common))
-    covariance = np.zeros((5, 5))
-    covariance[:4, :4] = p_mu
-    covariance[4, 4] = 0.09
-    road = np.full(4, 0.25)
-    np.testing.assert_allclose(np.diagonal(p_mu), 0.01, rtol=1e-12)
-    assert math.sqrt(road @ p_mu @ road) == pytest.approx(0.005, rel=1e-9)
-    levels = np.zeros(L_SIZE)
-    write_levels(x, covariance, road, 0.0, axle_weights(), levels)
-    np.testing.assert_allclose(levels[:3], 0.9, rtol=1e-14)
-    np.testing.assert_allclose(levels[3:6], 0.1, rtol=1e-12)
 
 
 def test_the_prior_levels_of_an_estimator() -> None:

@@ -16,7 +16,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mu_can.cli.main import main
-from mu_can.estimator.levels import L_SIZE, L_STD_FRONT, L_STD_ROAD
 from mu_can.estimator.settings import (
     C_RATE_HZ,
     C_SHAPE_ERROR_SHARE,
@@ -169,20 +168,11 @@ def test_reported_shape_bias_matches_its_oracle(mus, reference, variances, share
     x = np.array([*mus, 0.1])
     covariance = np.diag([*variances, 0.09])
     std = np.sqrt(np.array(variances))
-    levels = np.zeros(L_SIZE)
-    levels[L_STD_FRONT : L_STD_ROAD + 1] = np.sqrt([0.5 * sum(variances[:2]),
-                                                    0.5 * sum(variances[2:]),
-                                                    0.25 * sum(variances)])
-    before = levels.copy()
-    expected_std, expected_levels = oracle.reported_shape_bias(
-        MID_RANGE_RATIO * share, x, covariance, np.array(reference), std,
-        levels[L_STD_FRONT : L_STD_ROAD + 1])
-    report_shape_bias(c, x, covariance, np.array(reference), std, levels)
+    expected_std = oracle.reported_shape_bias(
+        MID_RANGE_RATIO * share, x, covariance, np.array(reference), std)
+    report_shape_bias(c, x, covariance, np.array(reference), std)
     np.testing.assert_allclose(std, expected_std, rtol=1e-12)
-    np.testing.assert_allclose(levels[L_STD_FRONT : L_STD_ROAD + 1], expected_levels, rtol=1e-12)
-    # the means, the filter's covariance and the floor are the filter's own
-    np.testing.assert_array_equal(np.delete(levels, range(L_STD_FRONT, L_STD_ROAD + 1)),
-                                  np.delete(before, range(L_STD_FRONT, L_STD_ROAD + 1)))
+    # the filter's covariance is its own
     np.testing.assert_array_equal(covariance, np.diag([*variances, 0.09]))
     assert np.all(std >= MID_RANGE_RATIO * share * np.maximum(mus, reference) * (1 - 1e-12))
 

@@ -1,16 +1,12 @@
 """The axle and road levels of the estimate: linear combinations of the four wheels' mu.
 
-Each level is l = w . mu, its std sum_i w_i sigma_i: the std of wheels fully correlated, the
-most that their stds allow (sqrt(w^T P w) never exceeds it). What the body's accelerations
-identify best are sums of the wheels' forces, and P's w^T P w says so; but it holds only the
-correlation the model gives the wheels. What the model lacks (the tyre's shape and its
-stiffness, the speed's scale: one error per car or per axle) biases every wheel alike, and
-that error does not average out over a level's wheels. Measured on the honesty benchmark's
-paper_dry and split_mu cells on a flat road (80 cells): with sqrt(w^T P w), the road's
-2-sigma coverage fell below 95 % in 54 cells and the road was confidently wrong in 9 (on a
-split road, four wheels each within their 2 std made a road up to 2.9 std low); with half the
-fully correlated variance as a floor, in 22 and 0; with the full, in 6 and 0, each a cell
-whose wheels fail too. The wheels' own std already holds the tyre shape's floor
+Each level is l = w . mu, its std sum_i w_i sigma_i over the wheels' reported stds: the std
+of wheels fully correlated, the most that their stds allow (sqrt(w^T P w) never exceeds it).
+What the body's accelerations identify best are sums of the wheels' forces, and P's
+w^T P w says so; but P holds only the correlation the model gives the wheels. What the model
+lacks (the tyre's shape and its stiffness, the speed's scale: one error per car or per axle)
+biases every wheel alike and does not average out over a level's wheels, so a level is never
+reported better known than its wheels. The wheels' reported std holds the tyre shape's error
 (:mod:`~mu_can.estimator.shape_error`), and so every level holds it too.
 
 - An axle is the plain mean of its two wheels.
@@ -20,8 +16,6 @@ whose wheels fail too. The wheels' own std already holds the tyre shape's floor
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,35 +38,37 @@ N_LEVELS = 3
 
 @numba.njit(cache=True, nogil=True)
 def level(
-    x: NDArray[np.float64], covariance: NDArray[np.float64], w: NDArray[np.float64]
+    x: NDArray[np.float64], std: NDArray[np.float64], w: NDArray[np.float64]
 ) -> tuple[float, float]:
     """Mean w . mu and std sum_i w_i sigma_i (module docstring) of the combination ``w`` (4,),
-    non-negative, of the mu states, the first four of ``x`` and ``covariance``."""
+    non-negative, of the mu states, the first four of ``x``, whose reported stds are ``std``
+    (4,)."""
     mean = 0.0
-    std = 0.0
+    level_std = 0.0
     for i in range(4):
         mean += w[i] * x[i]
-        std += w[i] * math.sqrt(max(covariance[i, i], 0.0))
-    return mean, std
+        level_std += w[i] * std[i]
+    return mean, level_std
 
 
 @numba.njit(cache=True, nogil=True)
 def write_levels(
     x: NDArray[np.float64],
-    covariance: NDArray[np.float64],
+    std: NDArray[np.float64],
     load_weights: NDArray[np.float64],
     floor: float,
     axle_weights: NDArray[np.float64],
     levels: NDArray[np.float64],
 ) -> None:
-    """Write the axle and road levels and ``floor`` into ``levels`` (L_SIZE,).
+    """Write the axle and road levels and ``floor`` into ``levels`` (L_SIZE,), from the
+    wheels' estimates ``x`` and their reported stds ``std`` (4,).
 
     ``load_weights`` (4,) are the road's weights, ``axle_weights`` (2, 4) the axles' (work
     space of constant content: 1/2 on the axle's two wheels).
     """
-    levels[L_MU_FRONT], levels[L_STD_FRONT] = level(x, covariance, axle_weights[0])
-    levels[L_MU_REAR], levels[L_STD_REAR] = level(x, covariance, axle_weights[1])
-    levels[L_MU_ROAD], levels[L_STD_ROAD] = level(x, covariance, load_weights)
+    levels[L_MU_FRONT], levels[L_STD_FRONT] = level(x, std, axle_weights[0])
+    levels[L_MU_REAR], levels[L_STD_REAR] = level(x, std, axle_weights[1])
+    levels[L_MU_ROAD], levels[L_STD_ROAD] = level(x, std, load_weights)
     levels[L_MU_IN_USE] = floor
 
 

@@ -197,7 +197,7 @@ class MuEstimator:
         self._floors = np.zeros(4)
         self._floor_dual = np.zeros(4)
         self.levels = np.zeros(L_SIZE)
-        write_levels(x0, self._p0, self._load_weights, 0.0, self._axle_weights, self.levels)
+        write_levels(x0, self.std, self._load_weights, 0.0, self._axle_weights, self.levels)
         self._levels0 = self.levels.copy()
         self.status = int(Status.WARMING_UP | NOT_EXCITED_ANY | Status.RELEARNING)
         # nothing learnt from the road yet: RELEARNING until some wheel is excited

@@ -35,7 +35,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.estimator.levels import L_STD_FRONT, N_LEVELS
 from mu_can.estimator.settings import C_SHAPE_ERROR_SHARE
 
 MID_RANGE_RATIO = 2.5
@@ -69,12 +68,12 @@ def hold_shape_floor(
 @numba.njit(cache=True, nogil=True)
 def report_shape_bias(
     c: NDArray[np.float64], x: NDArray[np.float64], covariance: NDArray[np.float64],
-    reference: NDArray[np.float64], std: NDArray[np.float64], levels: NDArray[np.float64],
+    reference: NDArray[np.float64], std: NDArray[np.float64],
 ) -> None:
-    """Widen the reported ``std`` (4,) and the levels' std in ``levels`` (module docstring):
-    the wheels' variance raised by d = max_w((r share max(mu_w, ref_w))^2 - P_ww, 0) in
-    common, r = :data:`MID_RANGE_RATIO`, which every level's variance gains whole since its
-    weights sum to 1. ``std`` and ``levels`` must hold the filter's own (``covariance``'s)."""
+    """Widen the reported ``std`` (4,) (module docstring): the wheels' variance raised by
+    d = max_w((r share max(mu_w, ref_w))^2 - P_ww, 0) in common, r =
+    :data:`MID_RANGE_RATIO`; the levels, written from ``std``, carry it too. ``std`` must
+    hold the filter's own (``covariance``'s) on entry."""
     share = MID_RANGE_RATIO * c[C_SHAPE_ERROR_SHARE]
     if share == 0.0:
         return
@@ -86,5 +85,3 @@ def report_shape_bias(
         return
     for w in range(4):
         std[w] = math.sqrt(covariance[w, w] + deficit)
-    for k in range(L_STD_FRONT, L_STD_FRONT + N_LEVELS):
-        levels[k] = math.sqrt(levels[k] * levels[k] + deficit)

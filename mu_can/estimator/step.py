@@ -182,8 +182,8 @@ def estimate_step(
             compiled.redraw(kind, point_parameter, x, covariance, factor, points)
         for w in range(4):
             std[w] = math.sqrt(covariance[w, w])
-        write_levels(x, covariance, load_weights, floor, axle_weights, levels)
-        report_shape_bias(c, x, covariance, excitation_reference, std, levels)
+        report_shape_bias(c, x, covariance, excitation_reference, std)
+        write_levels(x, std, load_weights, floor, axle_weights, levels)
         return flags | _NOT_EXCITED_ANY, math.nan, math.nan, predicted, 0
     normalised = c[C_NORMALISED] != 0.0
     vy_index = int(c[C_VY_INDEX])
@@ -223,6 +223,6 @@ def estimate_step(
         compiled.redraw(kind, point_parameter, x, covariance, factor, points)
     flags |= assess_update(x, covariance, at_bound, p, u, c, r_cov, x_eval, mu_jacobian, std,
                            excitation_reference)
-    write_levels(x, covariance, load_weights, floor, axle_weights, levels)
-    report_shape_bias(c, x, covariance, excitation_reference, std, levels)
+    report_shape_bias(c, x, covariance, excitation_reference, std)
+    write_levels(x, std, load_weights, floor, axle_weights, levels)
     return flags, nis, log_likelihood, predicted, updated

@@ -120,8 +120,8 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             f.x, f.P, f.at_bound, e._p, e._u, e._c, f.R, e._x_eval, e._jacobian, e.std,
             e._excitation_reference,
         )
-    write_levels(f.x, f.P, e._load_weights, floor, e._axle_weights, e.levels)
-    report_shape_bias(e._c, f.x, f.P, e._excitation_reference, e.std, e.levels)
+    report_shape_bias(e._c, f.x, f.P, e._excitation_reference, e.std)
+    write_levels(f.x, e.std, e._load_weights, floor, e._axle_weights, e.levels)
     if flags & DISCARDS_LEARNT:  # inputs that may have taught it falsehoods
         e.discard_learnt()
     elif flags & Status.FILTER_RESET:

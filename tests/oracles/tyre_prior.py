@@ -67,12 +67,11 @@ def shape_floor(share: float, x: Array, covariance: Array, reference: Array) -> 
 
 
 def reported_shape_bias(share: float, x: Array, covariance: Array, reference: Array,
-                        std: Array, levels_std: Array) -> tuple[Array, Array]:
-    """The reported std (4,) and levels' std (3,), each variance raised by
+                        std: Array) -> Array:
+    """The reported std (4,), each variance raised by
     d = max_w((share max(mu_w, ref_w))^2 - P_ww, 0) where d > 0."""
     deficit = max(0.0, np.max((share * np.maximum(x[:4], reference)) ** 2
                               - np.diagonal(covariance)[:4]))
     if deficit == 0.0:
-        return std.copy(), levels_std.copy()
-    return (np.sqrt(np.diagonal(covariance)[:4] + deficit),
-            np.sqrt(levels_std**2 + deficit))
+        return std.copy()
+    return np.sqrt(np.diagonal(covariance)[:4] + deficit)
