@@ -149,11 +149,6 @@ XFAIL: dict[tuple[str, str], str] = {
         "fl fr front road mu+2std<0.6 at low use 1.5-1.8%, rear 1.5%; rear and road "
         "confidently wrong 0.2%: a sustained climb's drive force read through the generic "
         "longitudinal stiffness looks like low friction"),
-    ("flipped_YAW_RATE", "paper_dry"): (
-        "fl fr front road mu+2std<0.6 at low use 9.1-9.2%: the front falls at the turn's "
-        "entry, before v_x r is large enough to weigh the sign"),
-    ("flipped_SPEED", "paper_dry"): (
-        "every wheel and level mu+2std<0.6 at low use 6.1-7.0%"),
 }
 """What today's estimator fails, as measured (seed 1): (effect, scenario) -> the share of the
 steps each level is dishonest in. ``none`` shows what the spec-sheet config does on the
@@ -213,13 +208,7 @@ def test_a_blackout_raises_inputs_stale_and_slow_frames_do_not(drive, scenario):
 
 @pytest.mark.parametrize("signal", [
     "ACCEL_X", "ACCEL_Y", "YAW_RATE",
-    "STEER_ANGLE",
-    pytest.param("WHEEL_SPEED_FL", marks=pytest.mark.xfail(strict=True, reason=(
-        "a flipped wheel speed raises WHEEL_RADIUS_MISMATCH (a faulty wheel), not "
-        "SIGN_SUSPECT, which would name the fix"))),
-    pytest.param("SPEED", marks=pytest.mark.xfail(strict=True, reason=(
-        "a flipped speed signal raises SPEED_SIGNAL_MISMATCH (v_x from the wheels), not "
-        "SIGN_SUSPECT, which would name the fix"))),
+    "STEER_ANGLE", "WHEEL_SPEED_FL", "SPEED",
 ])
 def test_a_flipped_sign_raises_sign_suspect(drive, signal):
     assert drive(f"flipped_{signal}", NEAR_LIMIT).raised(Status.SIGN_SUSPECT).any()

@@ -51,6 +51,13 @@ from mu_can.estimator.settings import (
     C_YAW_RATE_VAR,
 )
 from mu_can.estimator.signals import Signal
+from mu_can.estimator.speed_signs import (
+    S_SIZE,
+    SPEED_SIGNAL,
+    judge_speed_signs,
+    speed_sign_flags,
+    speed_sign_in_doubt,
+)
 from mu_can.estimator.status import Status
 from mu_can.estimator.steer_compliance import add_compliance_uncertainty, road_wheel_angle
 from mu_can.estimator.vehicle_speed import (
@@ -104,7 +111,10 @@ W_AX_FLIPPED = W_AY_DISSENT + 3  # likewise
 W_SLOPE = W_AY_DISSENT + 4  # the road's grade and bank (road_slope.R_*) from here
 W_STEER_DISSENT = W_SLOPE + R_SIZE  # mean disagreement of v_x^2 delta / l with v_x r in turns
 W_STEER_FLIPPED = W_STEER_DISSENT + 1  # likewise
-W_SIZE = W_STEER_FLIPPED + 1
+W_TURN_UNCONFIRMED = W_STEER_FLIPPED + 1  # 1 on a step that turns before a_y's, r's and the
+# steering's signs are confirmed (their means still at or above 0), else 0
+W_SPEED_SIGNS = W_TURN_UNCONFIRMED + 1  # the speeds' sign check (speed_signs.S_*) from here
+W_SIZE = W_SPEED_SIGNS + S_SIZE
 
 # The sideslip acceleration v_y' = a_y - v_x r averages to nothing over a few seconds, as v_y
 # itself stays within a few m/s; a yaw-rate or a_y bias does not average out. Its mean over
@@ -156,6 +166,7 @@ _BRIDGED = int(Status.SPEED_BRIDGED)
 _WARMING_UP = int(Status.WARMING_UP)
 _IMPLAUSIBLE = int(Status.INPUTS_IMPLAUSIBLE)
 _SIGN_SUSPECT = int(Status.SIGN_SUSPECT)
+_SPEED_MISMATCH = int(Status.SPEED_SIGNAL_MISMATCH)
 _ROAD_SLOPE = int(Status.ROAD_SLOPE)
 
 
@@ -238,7 +249,10 @@ def condition_step(
     cursor = (cursor + 1) % n_window
     window[W_CURSOR] = cursor
     window[W_COUNT] = min(window[W_COUNT] + 1.0, n_window)
-    flags = calibration_flags(c, calibration)
+    # a wheel or speed signal of the wrong sign is not a radius or a scale: flagged as such,
+    # and neither calibrated nor taken for v_x
+    flipped = judge_speed_signs(window[W_SPEED_SIGNS:W_SPEED_SIGNS + S_SIZE], signals, rate)
+    flags = calibration_flags(c, calibration) | speed_sign_flags(flipped)
     if window[W_COUNT] < n_window:
         return flags | _WARMING_UP
 
@@ -255,8 +269,10 @@ def condition_step(
         return flags | _STALE
 
     # a speed signal beyond its calibratable scale is not used: v_x comes from the wheels
-    use_speed = speed_signal_usable(c, calibration)
+    use_speed = speed_signal_usable(c, calibration) and not flipped & (1 << SPEED_SIGNAL)
     speed_signal = centre[_SPEED] if use_speed else math.nan
+    # nor is a speed signal the wheels disagree with the reference of a_x's slope
+    speed_trusted = math.isfinite(centre[_SPEED]) and not flags & _SPEED_MISMATCH
     yaw_rate = centre[_YAW] - window[W_YAW_OFFSET]
     ax = centre[_AX]
     ay = centre[_AY]
@@ -277,7 +293,8 @@ def condition_step(
     observe_bank(slope, ay - vx * yaw_rate, yaw_rate, yaw_acceleration)
     # a_x - v_x' = g sin(theta) - r v_y
     _observe_grade(c, slope, calibration, ring, ring_t, centre,
-                   ax - window[W_AX_OFFSET] + yaw_rate * vy, flags & _BRIDGED != 0, sxx)
+                   ax - window[W_AX_OFFSET] + yaw_rate * vy, flags & _BRIDGED != 0, sxx,
+                   speed_trusted)
     if straight:
         # driving straight the yaw rate is 0: the sensor reads its offset
         _running_mean(window, W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, c[C_YAW_OFFSET_SAMPLES],
@@ -301,7 +318,11 @@ def condition_step(
           and drift < 0.5 * _DRIFT_LIMIT_MPS2):
         window[W_IMPLAUSIBLE] = 0.0  # hysteresis: a sensor that failed once must prove itself
     flags |= _sign_suspect(c, window, ring, ring_t, centre, ay, vx * yaw_rate,
-                           flags & _BRIDGED != 0, p, vx)
+                           flags & _BRIDGED != 0, p, vx, speed_trusted)
+    # a turn's rows hang on the signs of a_y, r and the steering: none is learnt from
+    # before some evidence has confirmed them (:func:`sign_in_doubt`)
+    confirmed = (window[W_AY_DISSENT] < 0.0 and window[W_STEER_DISSENT] < 0.0)
+    window[W_TURN_UNCONFIRMED] = 0.0 if straight or confirmed else 1.0
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
@@ -364,6 +385,7 @@ def _observe_grade(
     ax_mps2: float,
     bridged: bool,
     sxx: float,
+    speed_trusted: bool,
 ) -> None:
     """Update the grade with a_x (``ax_mps2``: offset off, r v_y on) against the slope of
     the reference speed (:func:`_reference_slope`; ``bridged``: the observer rode on a_x).
@@ -377,7 +399,8 @@ def _observe_grade(
     still being learnt (2.5 % within the first two seconds) changes its slope by half a
     m/s^2. Each wheel speed or the speed signal is a sample of its noise in the windowed
     slope, whose noise gain is ``sxx`` [s^2]
-    (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
+    (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`). A speed signal not
+    ``speed_trusted`` (its scale or sign mismatched) is taken as absent.
     """
     if c[C_AX_OFFSET_SAMPLES] == 0.0:
         return  # a_x's excess over v_x' is not to be learnt (accel_x_offset_time_s 0)
@@ -389,7 +412,7 @@ def _observe_grade(
     if not high - low <= STEADY_AX_BAND_MPS2:
         return
     driven = int(c[C_DRIVEN_AXLE])
-    if math.isfinite(centre[_SPEED]):
+    if speed_trusted:
         if calibration[K_VARIANCE + SPEED_FACTOR] > c[C_SPEED_SCALE_VAR] / 9.0:
             return
         noise_var = c[C_SPEED_SIGNAL_VAR]
@@ -405,8 +428,8 @@ def _observe_grade(
         noise_var = 0.25 * c[C_WHEEL_SPEED_VAR]  # the mean of four
     else:
         noise_var = 0.5 * c[C_WHEEL_SPEED_VAR]  # the mean of the free axle's two
-    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged)
-    if not (math.isfinite(centre[_SPEED]) or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
+    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged, speed_trusted)
+    if not (speed_trusted or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
         return
     observe_grade(slope, ax_mps2 - reference_slope, noise_var / sxx, c[C_RATE_HZ],
                   ring.shape[0])
@@ -424,6 +447,7 @@ def _sign_suspect(
     bridged: bool,
     p: NDArray[np.float64],
     vx_mps: float,
+    speed_trusted: bool,
 ) -> int:
     """SIGN_SUSPECT if a_y, the yaw rate, a_x or the steering looks sent with the opposite
     sign, else 0.
@@ -433,12 +457,13 @@ def _sign_suspect(
     one the plausibility check flags). a_x likewise follows the slope s of the reference
     speed over acceleration and braking (:func:`_reference_slope`). The steering model's
     v_x^2 delta / l (``p``'s wheelbase l; sign only, the understeer gradient left out) has
-    the sign of v_x r while |a_y| stays in the tyres' linear range.
+    the sign of v_x r while |a_y| stays in the tyres' linear range. ``speed_trusted``: as
+    :func:`_reference_slope`'s.
     """
     rate = c[C_RATE_HZ]
     _dissent(window, W_AY_DISSENT, W_AY_FLIPPED, ay_mps2, vx_yaw_rate_mps2, rate)
     _dissent(window, W_AX_DISSENT, W_AX_FLIPPED, centre[_AX],
-             _reference_slope(c, ring, ring_t, centre, bridged), rate)
+             _reference_slope(c, ring, ring_t, centre, bridged, speed_trusted), rate)
     if abs(ay_mps2) <= _STEER_LINEAR_MAX_AY_MPS2:
         wheelbase = p[P_CG_TO_FRONT] + p[P_CG_TO_REAR]
         _dissent(window, W_STEER_DISSENT, W_STEER_FLIPPED,
@@ -450,16 +475,21 @@ def _sign_suspect(
 
 @numba.njit(cache=True, nogil=True)
 def sign_in_doubt(window: NDArray[np.float64]) -> bool:
-    """True while a_y's, a_x's or the steering's mean disagreement leans to a flipped sign
-    (above 0) before it is certain enough to raise SIGN_SUSPECT: the step then makes no
+    """True while a_y's, a_x's, the steering's or a wheel speed's or the speed signal's
+    (:mod:`~mu_can.estimator.speed_signs`) mean disagreement leans to a flipped sign
+    (above 0) before it is certain enough to raise SIGN_SUSPECT, and on a turning step
+    before a_y's, r's and the steering's are confirmed at all: the step then makes no
     measurement update (the radii, learnt driving straight, still are).
 
     The mean takes about a second of turns to pass :data:`_FLIP_ON`; a flipped yaw rate
     drives every wheel's mu to its bound within a tenth of that. A sign that is right
     disagrees in few steps, and its mean falls below 0 with its first agreeing evidence.
+    Evidence needs |v_x r| of :data:`_EVIDENCE_MPS2`; a turn's entry comes before it, and a
+    flipped r there already reads as slip angle the tyres do not have.
     """
     return (window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
-            or window[W_STEER_DISSENT] > 0.0)
+            or window[W_STEER_DISSENT] > 0.0 or window[W_TURN_UNCONFIRMED] != 0.0
+            or speed_sign_in_doubt(window[W_SPEED_SIGNS:W_SPEED_SIGNS + S_SIZE]))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -497,11 +527,13 @@ def _reference_slope(
     ring_t: NDArray[np.float64],
     centre: NDArray[np.float64],
     bridged: bool,
+    speed_trusted: bool,
 ) -> float:
-    """The slope over the window of the speed over ground, else of the undriven axle's mean
+    """The slope over the window of the speed over ground (if ``speed_trusted``: bound, and
+    neither its scale nor its sign mismatched), else of the undriven axle's mean
     wheel speed, else (all-wheel drive, or ``bridged``: the reference wheels slip) of the
     four's [m/s^2]: braked or spinning, wheels still slow down or speed up with the car."""
-    if math.isfinite(centre[_SPEED]):
+    if speed_trusted:
         return windowed_slope(ring_t, ring, _SPEED)[0]
     driven = int(c[C_DRIVEN_AXLE])
     if driven == 2 or bridged:
