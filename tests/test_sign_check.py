@@ -24,7 +24,8 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Short seeded drives, clean and with one signal's sign flipped each."""
     folder = tmp_path_factory.mktemp("sign_logs")
     made = {}
-    for flipped in ("", "ACCEL_Y", "ACCEL_X", "YAW_RATE", "STEER_ANGLE"):
+    for flipped in ("", "ACCEL_Y", "ACCEL_X", "YAW_RATE", "STEER_ANGLE", "WHEEL_SPEED_FL",
+                    "SPEED"):
         path = folder / f"dry_{flipped or 'clean'}.log"
         effect = ["--sensor-effect", f"flip={flipped}"] if flipped else []
         assert main(["simulate", "--scenario", "paper_dry", "--duration", "20", "--seed", "4",
@@ -69,6 +70,41 @@ def test_a_flipped_sign_is_named_with_its_fix(logs, capsys, flipped, key, words)
     assert signs[key].startswith(f"looks flipped, {words}")
     assert signs[key].endswith("): set factor: -1")
     assert [k for k, line in signs.items() if line.startswith("looks")] == [key]
+
+
+def _bind_speed(document: dict[str, Any]) -> None:
+    document["signals"]["speed"] = {"message": "VEHICLE_SPEED", "signal": "SPEED",
+                                    "unit": "km/h"}
+
+
+@pytest.mark.parametrize(("flipped", "key"), [
+    ("WHEEL_SPEED_FL", "wheel_speed_fl"),
+    ("SPEED", "speed"),
+])
+def test_a_flipped_speed_in_a_field_without_sign_is_named_with_its_fix(
+        logs, capsys, tmp_path, flipped, key) -> None:
+    # the DBC's wheel and vehicle speeds are unsigned: a flipped sender saturates at 0
+    config = write_config(tmp_path, _bind_speed)
+    status, signs = _check(capsys, "--config", str(config), "--log", str(logs[flipped]))
+    assert status == 1
+    assert signs[key].startswith("reads 0 while the car moves (")
+    assert signs[key].endswith(f"make the DBC signal {flipped} signed and set factor: -1, "
+                               "or bind the live signal")
+    assert [k for k, line in signs.items() if not line.startswith("sign: ok")] == [key]
+
+
+def test_a_wheel_speed_read_backward_is_named_with_its_fix(logs, capsys, tmp_path) -> None:
+    def flip_rear_right(document: dict[str, Any]) -> None:
+        document["signals"]["wheel_speed_rr"]["factor"] = -1
+
+    config = write_config(tmp_path, flip_rear_right)
+    status, signs = _check(capsys, "--config", str(config), "--log", str(logs["clean"]))
+    assert status == 1
+    assert signs["wheel_speed_rr"].startswith(
+        "looks flipped, negative forward (over the median of the other wheels: -1.00 over")
+    assert signs["wheel_speed_rr"].endswith("): set factor: 1")
+    assert [k for k, line in signs.items() if not line.startswith("sign: ok")] == [
+        "wheel_speed_rr"]
 
 
 def test_the_fix_undoes_a_configured_factor(logs, capsys, tmp_path) -> None:
@@ -134,11 +170,7 @@ def test_a_log_without_a_bound_frame_is_a_finding(capsys, tmp_path) -> None:
 
 
 def test_a_speed_signal_is_judged_against_the_wheels(capsys, tmp_path) -> None:
-    def bind_speed(document: dict[str, Any]) -> None:
-        document["signals"]["speed"] = {"message": "VEHICLE_SPEED", "signal": "SPEED",
-                                        "unit": "km/h"}
-
-    config = write_config(tmp_path, bind_speed)
+    config = write_config(tmp_path, _bind_speed)
     log = tmp_path / "fast_speedometer.log"
     assert main(["simulate", "--scenario", "cruise", "--duration", "5", "--sensor-effect",
                  "speed_scale=1.025", "--out", str(log)]) == 0

@@ -28,10 +28,12 @@ _FLIPPED_SENSE = {
     Signal.YAW_RATE: "positive clockwise",
     Signal.ROAD_WHEEL_ANGLE: "positive to the right",
     Signal.SPEED: "negative forward",
+    **{slot: "negative forward" for slot in (Signal.WHEEL_SPEED_FL, Signal.WHEEL_SPEED_FR,
+                                             Signal.WHEEL_SPEED_RL, Signal.WHEEL_SPEED_RR)},
 }
 """What a flipped signal's sign means, against ISO 8855 (:class:`Signal`)."""
 
-FINDINGS = (State.FLIPPED, State.SWAPPED)
+FINDINGS = (State.FLIPPED, State.SATURATED, State.SWAPPED)
 """The verdicts that say the configuration is wrong for the recorded car."""
 
 
@@ -91,6 +93,11 @@ def _sign_line(binding: SignalBinding, verdict: Verdict) -> str:
     if verdict.state is State.FLIPPED:
         return (f"signals.{key}: looks flipped, {_FLIPPED_SENSE[binding.slot]} "
                 f"({verdict.evidence}): set factor: {-binding.factor:g}")
+    if verdict.state is State.SATURATED:
+        return (f"signals.{key}: reads 0 while the car moves ({verdict.evidence}): looks "
+                "flipped at a sender that saturates a sign its field cannot carry, or dead: "
+                f"make the DBC signal {binding.signal} signed and set factor: "
+                f"{-binding.factor:g}, or bind the live signal")
     if verdict.state is State.SWAPPED:
         partner = next(k for k, (slot, _) in CONFIG_KEYS.items() if slot == verdict.partner)
         return (f"signals.{key}: looks swapped with {partner} ({verdict.evidence}): "

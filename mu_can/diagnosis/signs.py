@@ -9,7 +9,10 @@ on straight running taken off. Each is scaled to unit RMS over the turning sampl
 compared with the mean of the others: with one of them flipped that mean still has the
 true sign, and the flipped one alone correlates negatively. a_x is compared with the slope
 of the undriven wheels' speed over acceleration and braking; the speed signal with the
-wheels.
+wheels. Each wheel speed is first judged against the other three: one that reads backward
+while they roll forward is flipped, one that reads 0 is flipped into a field that cannot
+carry the sign (a sender saturates there) or dead; either is left out of, or for a flipped
+one turned round in, what the other checks take from the wheels.
 Correlations are uncentred (about 0, not the mean): a drive that turns one way only is
 judged on its sign as well.
 """
@@ -47,6 +50,7 @@ _MOVING_MPS = 2.0  # below it, the wheel speed sensors' resolution dominates the
 _SMOOTHING_S = 1.0  # low-pass of a_x and of the wheel speed before its slope
 _ACCELERATING_MPS2 = 0.5
 _FLIPPED_SPEED_RATIO = 0.0
+_STILL_SPEED_RATIO = 0.1  # |speed over the wheels'| below this: it reads 0 while they move
 _ROLLING_SLIP = 0.05  # wheel speed off the four's median beyond this: spinning or locked
 
 
@@ -55,6 +59,7 @@ class State(Enum):
 
     OK = "ok"
     FLIPPED = "flipped"
+    SATURATED = "reads 0 while the car moves"
     SWAPPED = "swapped"
     UNDECIDED = "undecided"
     TOO_LITTLE = "too little evidence"
@@ -70,6 +75,8 @@ class Verdict:
     partner: Signal | None = None
     """The slot it looks swapped with (state SWAPPED)."""
 
+
+_NO_VERDICT = Verdict(State.NOT_CHECKED, "no check covers it")
 
 # The yaw-rate witnesses: the slots that a flipped witness names, and its words.
 _YAW, _AY, _STEER, _FRONT, _REAR = range(5)
@@ -103,18 +110,62 @@ def check_signs(
     dict
         A verdict for every slot; NOT_CHECKED for those no check covers.
     """
-    s = np.asarray(signals, dtype=np.float64)
-    wheels = s[:, Signal.WHEEL_SPEED_FL:Signal.WHEEL_SPEED_RR + 1]
+    s = np.array(signals, dtype=np.float64)
+    wheel_verdicts = _wheel_sign_verdicts(s[:, Signal.WHEEL_SPEED_FL:Signal.WHEEL_SPEED_RR + 1],
+                                          dt_s)
+    for slot, verdict in wheel_verdicts.items():
+        # what the other checks take from the wheels: a flipped one turned round, one that
+        # reads 0 left out
+        if verdict.state is State.FLIPPED:
+            s[:, slot] = -s[:, slot]
+        elif verdict.state is State.SATURATED:
+            s[:, slot] = np.nan
+    live = [w for w in range(4)
+            if wheel_verdicts.get(Signal(Signal.WHEEL_SPEED_FL + w), _NO_VERDICT).state
+            is not State.SATURATED]
+    wheels = s[:, [Signal.WHEEL_SPEED_FL + w for w in live]]
     median = np.median(wheels, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         # a spinning or locked wheel says nothing of the car's speed
         rolling = (np.abs(wheels / median[:, None] - 1.0) <= _ROLLING_SLIP).all(axis=1)
     vx = np.where(rolling, median, np.nan)
-    verdicts = {slot: Verdict(State.NOT_CHECKED, "no check covers it") for slot in Signal}
+    verdicts = {slot: _NO_VERDICT for slot in Signal}
     verdicts.update(_yaw_witness_verdicts(s, vx, dt_s, vehicle))
-    free = {"front": wheels[:, 2:], "rear": wheels[:, :2]}.get(vehicle.driven_axle, wheels)
-    verdicts[Signal.ACCEL_X] = _accel_x_verdict(s[:, Signal.ACCEL_X], free.mean(axis=1), dt_s)
+    # a wheel's own sign is the finding; its axle's witness, where bound, says more of the rest
+    verdicts.update({slot: verdict for slot, verdict in wheel_verdicts.items()
+                     if verdict.state in (State.FLIPPED, State.SATURATED)
+                     or verdicts[slot].state is State.NOT_CHECKED})
+    free = {"front": (2, 3), "rear": (0, 1)}.get(vehicle.driven_axle, (0, 1, 2, 3))
+    free_live = [w for w in free if w in live] or live
+    free_speed = s[:, [Signal.WHEEL_SPEED_FL + w for w in free_live]].mean(axis=1)
+    verdicts[Signal.ACCEL_X] = _accel_x_verdict(s[:, Signal.ACCEL_X], free_speed, dt_s)
     verdicts[Signal.SPEED] = _speed_verdict(s[:, Signal.SPEED], vx, dt_s)
+    return verdicts
+
+
+def _wheel_sign_verdicts(wheels: NDArray[np.float64], dt_s: float) -> dict[Signal, Verdict]:
+    """Each wheel speed of ``wheels`` (n, 4) against the median of the other three, over
+    the samples where that median moves: the median of their ratio below 0 is a flipped
+    sign, near 0 a reading stuck at 0 (a locked wheel reads 0 too, but for a moment)."""
+    verdicts: dict[Signal, Verdict] = {}
+    for w in range(4):
+        others = np.delete(wheels, w, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            reference = np.median(others, axis=1)
+            rows = (reference >= _MIN_SPEED_MPS) & np.isfinite(wheels[:, w])
+        slot = Signal(Signal.WHEEL_SPEED_FL + w)
+        seconds = float(rows.sum()) * dt_s
+        if seconds < MIN_MOVING_S:
+            continue  # the yaw-rate witnesses' verdict stands
+        ratio = float(np.median(wheels[rows, w] / reference[rows]))
+        evidence = (f"over the median of the other wheels: {ratio:.2f} over {seconds:.0f} s "
+                    "of driving")
+        if ratio < _FLIPPED_SPEED_RATIO:
+            verdicts[slot] = Verdict(State.FLIPPED, evidence)
+        elif ratio < _STILL_SPEED_RATIO:
+            verdicts[slot] = Verdict(State.SATURATED, evidence)
+        else:
+            verdicts[slot] = Verdict(State.OK, evidence)
     return verdicts
 
 
@@ -210,7 +261,8 @@ def _speed_verdict(speed: NDArray[np.float64], vx: NDArray[np.float64], dt_s: fl
         return Verdict(State.TOO_LITTLE, f"not enough driving to judge ({seconds:.0f} s of "
                        f"{MIN_MOVING_S:g} s needed)")
     ratio = float(np.median(speed[rows] / vx[rows]))
-    state = State.FLIPPED if ratio < _FLIPPED_SPEED_RATIO else State.OK
+    state = (State.FLIPPED if ratio < _FLIPPED_SPEED_RATIO
+             else State.SATURATED if ratio < _STILL_SPEED_RATIO else State.OK)
     return Verdict(state, f"speed over the wheels' mean: {ratio:.4f} ({(ratio - 1) * 100:+.1f} %) "
                    f"over {seconds:.0f} s of driving")
 
