@@ -41,7 +41,6 @@ from mu_can.estimator.settings import (
     C_PLAUSIBILITY_GAIN,
     C_PLAUSIBILITY_LIMIT,
     C_RATE_HZ,
-    C_SPEED_SCALE_VAR,
     C_SPEED_SIGNAL_VAR,
     C_VY_INDEX,
     C_VY_RATE,
@@ -166,7 +165,6 @@ _BRIDGED = int(Status.SPEED_BRIDGED)
 _WARMING_UP = int(Status.WARMING_UP)
 _IMPLAUSIBLE = int(Status.INPUTS_IMPLAUSIBLE)
 _SIGN_SUSPECT = int(Status.SIGN_SUSPECT)
-_SPEED_MISMATCH = int(Status.SPEED_SIGNAL_MISMATCH)
 _ROAD_SLOPE = int(Status.ROAD_SLOPE)
 
 
@@ -268,11 +266,12 @@ def condition_step(
     if not math.isfinite(vy):
         return flags | _STALE
 
-    # a speed signal beyond its calibratable scale is not used: v_x comes from the wheels
-    use_speed = speed_signal_usable(c, calibration) and not flipped & (1 << SPEED_SIGNAL)
+    # a speed signal whose scale is not yet learnt, beyond its calibratable scale or of the
+    # wrong sign is not used: v_x and the reference of a_x's slope come from the wheels, as
+    # if no speed signal were bound
+    use_speed = (speed_signal_usable(c, calibration) and not flipped & (1 << SPEED_SIGNAL)
+                 and math.isfinite(centre[_SPEED]))
     speed_signal = centre[_SPEED] if use_speed else math.nan
-    # nor is a speed signal the wheels disagree with the reference of a_x's slope
-    speed_trusted = math.isfinite(centre[_SPEED]) and not flags & _SPEED_MISMATCH
     yaw_rate = centre[_YAW] - window[W_YAW_OFFSET]
     ax = centre[_AX]
     ay = centre[_AY]
@@ -292,9 +291,9 @@ def condition_step(
     yaw_acceleration, sxx = windowed_slope(ring_t, ring, _YAW)
     observe_bank(slope, ay - vx * yaw_rate, yaw_rate, yaw_acceleration)
     # a_x - v_x' = g sin(theta) - r v_y
-    _observe_grade(c, slope, calibration, ring, ring_t, centre,
+    _observe_grade(c, slope, ring, ring_t, centre,
                    ax - window[W_AX_OFFSET] + yaw_rate * vy, flags & _BRIDGED != 0, sxx,
-                   speed_trusted)
+                   use_speed)
     if straight:
         # driving straight the yaw rate is 0: the sensor reads its offset
         _running_mean(window, W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, c[C_YAW_OFFSET_SAMPLES],
@@ -318,7 +317,7 @@ def condition_step(
           and drift < 0.5 * _DRIFT_LIMIT_MPS2):
         window[W_IMPLAUSIBLE] = 0.0  # hysteresis: a sensor that failed once must prove itself
     flags |= _sign_suspect(c, window, ring, ring_t, centre, ay, vx * yaw_rate,
-                           flags & _BRIDGED != 0, p, vx, speed_trusted)
+                           flags & _BRIDGED != 0, p, vx, use_speed)
     # a turn's rows hang on the signs of a_y, r and the steering: none is learnt from
     # before some evidence has confirmed them (:func:`sign_in_doubt`)
     confirmed = (window[W_AY_DISSENT] < 0.0 and window[W_STEER_DISSENT] < 0.0)
@@ -378,14 +377,13 @@ def condition_step(
 def _observe_grade(
     c: NDArray[np.float64],
     slope: NDArray[np.float64],
-    calibration: NDArray[np.float64],
     ring: NDArray[np.float64],
     ring_t: NDArray[np.float64],
     centre: NDArray[np.float64],
     ax_mps2: float,
     bridged: bool,
     sxx: float,
-    speed_trusted: bool,
+    use_speed: bool,
 ) -> None:
     """Update the grade with a_x (``ax_mps2``: offset off, r v_y on) against the slope of
     the reference speed (:func:`_reference_slope`; ``bridged``: the observer rode on a_x).
@@ -394,13 +392,13 @@ def _observe_grade(
     no wheel's slope is the car's. The wheels, as they may slip, only where that slope is
     small too (:data:`~mu_can.estimator.road_slope.STEADY_SPEED_SLOPE_MPS2`), and where the
     four are the reference, only where they agree on it (one spinning up would not). The
-    speed signal only once its scale is learnt (its std below a third of its prior's,
-    ``calibration``): the ring holds it over the scale of each sample's step, and a scale
+    speed signal only where ``use_speed``: once its scale is learnt (its std below a third
+    of its prior's), as the ring holds it over the scale of each sample's step and a scale
     still being learnt (2.5 % within the first two seconds) changes its slope by half a
-    m/s^2. Each wheel speed or the speed signal is a sample of its noise in the windowed
-    slope, whose noise gain is ``sxx`` [s^2]
-    (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`). A speed signal not
-    ``speed_trusted`` (its scale or sign mismatched) is taken as absent.
+    m/s^2, and while neither its scale nor its sign is mismatched; else the wheels are the
+    reference, as without the signal. Each wheel speed or the speed signal is a sample of
+    its noise in the windowed slope, whose noise gain is ``sxx`` [s^2]
+    (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
     """
     if c[C_AX_OFFSET_SAMPLES] == 0.0:
         return  # a_x's excess over v_x' is not to be learnt (accel_x_offset_time_s 0)
@@ -412,9 +410,7 @@ def _observe_grade(
     if not high - low <= STEADY_AX_BAND_MPS2:
         return
     driven = int(c[C_DRIVEN_AXLE])
-    if speed_trusted:
-        if calibration[K_VARIANCE + SPEED_FACTOR] > c[C_SPEED_SCALE_VAR] / 9.0:
-            return
+    if use_speed:
         noise_var = c[C_SPEED_SIGNAL_VAR]
     elif driven == 2 or bridged:
         low = math.inf
@@ -428,8 +424,8 @@ def _observe_grade(
         noise_var = 0.25 * c[C_WHEEL_SPEED_VAR]  # the mean of four
     else:
         noise_var = 0.5 * c[C_WHEEL_SPEED_VAR]  # the mean of the free axle's two
-    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged, speed_trusted)
-    if not (speed_trusted or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
+    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged, use_speed)
+    if not (use_speed or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
         return
     observe_grade(slope, ax_mps2 - reference_slope, noise_var / sxx, c[C_RATE_HZ],
                   ring.shape[0])
@@ -447,7 +443,7 @@ def _sign_suspect(
     bridged: bool,
     p: NDArray[np.float64],
     vx_mps: float,
-    speed_trusted: bool,
+    use_speed: bool,
 ) -> int:
     """SIGN_SUSPECT if a_y, the yaw rate, a_x or the steering looks sent with the opposite
     sign, else 0.
@@ -457,13 +453,13 @@ def _sign_suspect(
     one the plausibility check flags). a_x likewise follows the slope s of the reference
     speed over acceleration and braking (:func:`_reference_slope`). The steering model's
     v_x^2 delta / l (``p``'s wheelbase l; sign only, the understeer gradient left out) has
-    the sign of v_x r while |a_y| stays in the tyres' linear range. ``speed_trusted``: as
+    the sign of v_x r while |a_y| stays in the tyres' linear range. ``use_speed``: as
     :func:`_reference_slope`'s.
     """
     rate = c[C_RATE_HZ]
     _dissent(window, W_AY_DISSENT, W_AY_FLIPPED, ay_mps2, vx_yaw_rate_mps2, rate)
     _dissent(window, W_AX_DISSENT, W_AX_FLIPPED, centre[_AX],
-             _reference_slope(c, ring, ring_t, centre, bridged, speed_trusted), rate)
+             _reference_slope(c, ring, ring_t, centre, bridged, use_speed), rate)
     if abs(ay_mps2) <= _STEER_LINEAR_MAX_AY_MPS2:
         wheelbase = p[P_CG_TO_FRONT] + p[P_CG_TO_REAR]
         _dissent(window, W_STEER_DISSENT, W_STEER_FLIPPED,
@@ -527,13 +523,13 @@ def _reference_slope(
     ring_t: NDArray[np.float64],
     centre: NDArray[np.float64],
     bridged: bool,
-    speed_trusted: bool,
+    use_speed: bool,
 ) -> float:
-    """The slope over the window of the speed over ground (if ``speed_trusted``: bound, and
-    neither its scale nor its sign mismatched), else of the undriven axle's mean
+    """The slope over the window of the speed over ground (if ``use_speed``: bound, its
+    scale learnt, and neither its scale nor its sign mismatched), else of the undriven axle's mean
     wheel speed, else (all-wheel drive, or ``bridged``: the reference wheels slip) of the
     four's [m/s^2]: braked or spinning, wheels still slow down or speed up with the car."""
-    if speed_trusted:
+    if use_speed:
         return windowed_slope(ring_t, ring, _SPEED)[0]
     driven = int(c[C_DRIVEN_AXLE])
     if driven == 2 or bridged:
@@ -588,7 +584,7 @@ def _learn_accel_x_offset(
         # braking as the observer judges it, on a_x with the offset learnt so far taken off
         if not ring[k, _AX] - window[W_AX_OFFSET] > BRAKING_MPS2:
             return
-    if use_speed and math.isfinite(centre[_SPEED]):
+    if use_speed:
         slope = windowed_slope(ring_t, ring, _SPEED)[0]
     else:
         driven = int(c[C_DRIVEN_AXLE])
