@@ -52,8 +52,11 @@ class Status(IntFlag):
     SIGN_SUSPECT = 1 << 15
     """a_y, the yaw rate or a_x looks sent with the opposite sign to ISO 8855: a_y against
     v_x r over a second of turning, or a_x against the wheels' slope over acceleration and
-    braking. No measurement update while it lasts, and what was
-    learnt is discarded (RELEARNING); ``check-config --log`` names the signal and the fix."""
+    braking; or a wheel speed or the speed signal reads backward (or 0, where its field
+    carries no sign) over a second while the other wheels roll forward unbraked, with
+    WHEEL_RADIUS_MISMATCH or SPEED_SIGNAL_MISMATCH beside it. No measurement update while it
+    lasts, and what was learnt is discarded (RELEARNING); ``check-config --log`` names the
+    signal and the fix."""
     ROAD_SLOPE = 1 << 16
     """The road's grade or bank, as a_x against the wheels and a_y against v_x r read it, is
     beyond what the model carries (over 10 %), or the grade changes faster than its estimate
