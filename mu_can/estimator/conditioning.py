@@ -110,9 +110,7 @@ W_AX_FLIPPED = W_AY_DISSENT + 3  # likewise
 W_SLOPE = W_AY_DISSENT + 4  # the road's grade and bank (road_slope.R_*) from here
 W_STEER_DISSENT = W_SLOPE + R_SIZE  # mean disagreement of v_x^2 delta / l with v_x r in turns
 W_STEER_FLIPPED = W_STEER_DISSENT + 1  # likewise
-W_TURN_UNCONFIRMED = W_STEER_FLIPPED + 1  # 1 on a step that turns before a_y's, r's and the
-# steering's signs are confirmed (their means still at or above 0), else 0
-W_SPEED_SIGNS = W_TURN_UNCONFIRMED + 1  # the speeds' sign check (speed_signs.S_*) from here
+W_SPEED_SIGNS = W_STEER_FLIPPED + 1  # the speeds' sign check (speed_signs.S_*) from here
 W_SIZE = W_SPEED_SIGNS + S_SIZE
 
 # The sideslip acceleration v_y' = a_y - v_x r averages to nothing over a few seconds, as v_y
@@ -129,6 +127,10 @@ _DRIFT_LIMIT_MPS2 = 1.0
 _EVIDENCE_MPS2 = 1.0
 _DISSENT_STEPS_S = 1.0
 _FLIP_ON = 0.5
+# The variance of a row that carries nothing [(m/s^2)^2, (rad/s^2)^2]: against the model's
+# sensitivities (some 10 m/s^2 per unit of mu) it informs no state, and S stays well
+# conditioned beside the other rows' 1e-3.
+_UNKNOWN_SIGN_VAR = 1e8
 # The steering says the sign of the turn only in the tyres' linear range: beyond it a car may
 # be steered against its yaw (countersteer at the limit).
 _STEER_LINEAR_MAX_AY_MPS2 = 4.0
@@ -318,10 +320,10 @@ def condition_step(
         window[W_IMPLAUSIBLE] = 0.0  # hysteresis: a sensor that failed once must prove itself
     flags |= _sign_suspect(c, window, ring, ring_t, centre, ay, vx * yaw_rate,
                            flags & _BRIDGED != 0, p, vx, use_speed)
-    # a turn's rows hang on the signs of a_y, r and the steering: none is learnt from
-    # before some evidence has confirmed them (:func:`sign_in_doubt`)
-    confirmed = (window[W_AY_DISSENT] < 0.0 and window[W_STEER_DISSENT] < 0.0)
-    window[W_TURN_UNCONFIRMED] = 0.0 if straight or confirmed else 1.0
+    # the a_y and r' rows of a turn hang on the signs of a_y, r and the steering: neither is
+    # learnt from before some evidence has confirmed them (their means below 0)
+    lateral_unconfirmed = not straight and not (window[W_AY_DISSENT] < 0.0
+                                                and window[W_STEER_DISSENT] < 0.0)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
@@ -370,7 +372,26 @@ def condition_step(
         # a_y offset) as its filter has it, its uncertainty on v_y's random walk
         dx[vy_index] = dt * (ay - yaw_rate * vx - slope[R_BANK])
         q[vy_index, vy_index] += integration_variance_rate(slope, False) * dt
+    if lateral_unconfirmed:
+        _drop_lateral_rows(r_cov)
     return flags
+
+
+@numba.njit(cache=True, nogil=True)
+def _drop_lateral_rows(r_cov: NDArray[np.float64]) -> None:
+    """Make the a_y and r' rows of R carry nothing: their noise far beyond any model error
+    (:data:`_UNKNOWN_SIGN_VAR`), uncorrelated with the a_x row.
+
+    The sign evidence needs |v_x r| of :data:`_EVIDENCE_MPS2`, and a turn's entry comes
+    before it: a flipped r there already reads as slip angle the tyres do not have, and r' as
+    a yaw moment of the wrong side. Once a_y's and the steering's means have fallen below 0
+    the rows count again; straight running needs no sign, as a_y and r read about 0.
+    """
+    for i in (1, 2):
+        for j in range(3):
+            r_cov[i, j] = 0.0
+            r_cov[j, i] = 0.0
+        r_cov[i, i] = _UNKNOWN_SIGN_VAR
 
 
 @numba.njit(cache=True, nogil=True)
@@ -473,18 +494,15 @@ def _sign_suspect(
 def sign_in_doubt(window: NDArray[np.float64]) -> bool:
     """True while a_y's, a_x's, the steering's or a wheel speed's or the speed signal's
     (:mod:`~mu_can.estimator.speed_signs`) mean disagreement leans to a flipped sign
-    (above 0) before it is certain enough to raise SIGN_SUSPECT, and on a turning step
-    before a_y's, r's and the steering's are confirmed at all: the step then makes no
+    (above 0) before it is certain enough to raise SIGN_SUSPECT: the step then makes no
     measurement update (the radii, learnt driving straight, still are).
 
     The mean takes about a second of turns to pass :data:`_FLIP_ON`; a flipped yaw rate
     drives every wheel's mu to its bound within a tenth of that. A sign that is right
     disagrees in few steps, and its mean falls below 0 with its first agreeing evidence.
-    Evidence needs |v_x r| of :data:`_EVIDENCE_MPS2`; a turn's entry comes before it, and a
-    flipped r there already reads as slip angle the tyres do not have.
     """
     return (window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
-            or window[W_STEER_DISSENT] > 0.0 or window[W_TURN_UNCONFIRMED] != 0.0
+            or window[W_STEER_DISSENT] > 0.0
             or speed_sign_in_doubt(window[W_SPEED_SIGNS:W_SPEED_SIGNS + S_SIZE]))
 
 
