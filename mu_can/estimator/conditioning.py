@@ -127,6 +127,10 @@ _DRIFT_LIMIT_MPS2 = 1.0
 _EVIDENCE_MPS2 = 1.0
 _DISSENT_STEPS_S = 1.0
 _FLIP_ON = 0.5
+# A turn whose |a_y| passes this [m/s^2] has rows that hang on the signs. Below it the
+# tyres are far from saturation, and straight braking on split mu, steered against its yaw
+# (|a_y| under 0.45 m/s^2, v_x r up to 1 m/s^2), keeps the yaw row that tells its sides.
+_TURNING_MPS2 = 0.5
 # The variance of a row that carries nothing [(m/s^2)^2, (rad/s^2)^2]: against the model's
 # sensitivities (some 10 m/s^2 per unit of mu) it informs no state, and S stays well
 # conditioned beside the other rows' 1e-3.
@@ -322,8 +326,8 @@ def condition_step(
                            flags & _BRIDGED != 0, p, vx, use_speed)
     # the a_y and r' rows of a turn hang on the signs of a_y, r and the steering: neither is
     # learnt from before some evidence has confirmed them (their means below 0)
-    lateral_unconfirmed = not straight and not (window[W_AY_DISSENT] < 0.0
-                                                and window[W_STEER_DISSENT] < 0.0)
+    lateral_unconfirmed = abs(ay) >= _TURNING_MPS2 and not (window[W_AY_DISSENT] < 0.0
+                                           and window[W_STEER_DISSENT] < 0.0)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
@@ -385,7 +389,7 @@ def _drop_lateral_rows(r_cov: NDArray[np.float64]) -> None:
     The sign evidence needs |v_x r| of :data:`_EVIDENCE_MPS2`, and a turn's entry comes
     before it: a flipped r there already reads as slip angle the tyres do not have, and r' as
     a yaw moment of the wrong side. Once a_y's and the steering's means have fallen below 0
-    the rows count again; straight running needs no sign, as a_y and r read about 0.
+    the rows count again; a step below :data:`_TURNING_MPS2` needs no sign.
     """
     for i in (1, 2):
         for j in range(3):
