@@ -20,6 +20,7 @@ from mu_can.estimator.status import Status
 from mu_can.evaluation.honesty import LevelTable, read_level_table
 from tests.test_real_car_effects import TYRE, _config
 
+
 def _replay(directory: Path, scenario: str, effects: tuple[str, ...],
             speed_signal: bool = False, duration_s: float | None = 12.0) -> LevelTable:
     """``mu-can simulate`` a drive of the reference sedan with ``effects`` (its options),

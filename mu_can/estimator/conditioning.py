@@ -132,8 +132,8 @@ _FLIP_ON = 0.5
 # (|a_y| under 0.45 m/s^2, v_x r up to 1 m/s^2), keeps the yaw row that tells its sides.
 _TURNING_MPS2 = 0.5
 # The variance of a row that carries nothing [(m/s^2)^2, (rad/s^2)^2]: against the model's
-# sensitivities (some 10 m/s^2 per unit of mu) it informs no state, and S stays well
-# conditioned beside the other rows' 1e-3.
+# sensitivities (some 10 m/s^2 per unit of mu) it informs no state, and S, wide in those
+# rows and uncorrelated across them, stays positive definite.
 _UNKNOWN_SIGN_VAR = 1e8
 # The steering says the sign of the turn only in the tyres' linear range: beyond it a car may
 # be steered against its yaw (countersteer at the limit).
@@ -326,8 +326,8 @@ def condition_step(
                            flags & _BRIDGED != 0, p, vx, use_speed)
     # the a_y and r' rows of a turn hang on the signs of a_y, r and the steering: neither is
     # learnt from before some evidence has confirmed them (their means below 0)
-    lateral_unconfirmed = abs(ay) >= _TURNING_MPS2 and not (window[W_AY_DISSENT] < 0.0
-                                           and window[W_STEER_DISSENT] < 0.0)
+    lateral_unconfirmed = abs(ay) >= _TURNING_MPS2 and not (
+        window[W_AY_DISSENT] < 0.0 and window[W_STEER_DISSENT] < 0.0)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
