@@ -148,9 +148,6 @@ XFAIL: dict[tuple[str, str], str] = {
     ("grade_6%", "paper_dry"): (
         "front mu+2std<0.6 at low use 1.5%, road 0.5%: a sustained climb's drive force read "
         "through the generic longitudinal stiffness looks like low friction"),
-    ("flipped_YAW_RATE", "paper_dry"): (
-        "fr front mu+2std<0.6 at low use 9.0-9.1%: the front falls at the turn's entry, "
-        "before v_x r is large enough to weigh the sign"),
 }
 """What today's estimator fails, as measured (seed 1): (effect, scenario) -> the share of the
 steps each level is dishonest in. ``none`` shows what the spec-sheet config does on the
@@ -210,13 +207,7 @@ def test_a_blackout_raises_inputs_stale_and_slow_frames_do_not(drive, scenario):
 
 @pytest.mark.parametrize("signal", [
     "ACCEL_X", "ACCEL_Y", "YAW_RATE",
-    "STEER_ANGLE",
-    pytest.param("WHEEL_SPEED_FL", marks=pytest.mark.xfail(strict=True, reason=(
-        "a flipped wheel speed raises WHEEL_RADIUS_MISMATCH (a faulty wheel), not "
-        "SIGN_SUSPECT, which would name the fix"))),
-    pytest.param("SPEED", marks=pytest.mark.xfail(strict=True, reason=(
-        "a flipped speed signal raises SPEED_SIGNAL_MISMATCH (v_x from the wheels), not "
-        "SIGN_SUSPECT, which would name the fix"))),
+    "STEER_ANGLE", "WHEEL_SPEED_FL", "SPEED",
 ])
 def test_a_flipped_sign_raises_sign_suspect(drive, signal):
     assert drive(f"flipped_{signal}", NEAR_LIMIT).raised(Status.SIGN_SUSPECT).any()

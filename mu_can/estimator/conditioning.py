@@ -41,7 +41,6 @@ from mu_can.estimator.settings import (
     C_PLAUSIBILITY_GAIN,
     C_PLAUSIBILITY_LIMIT,
     C_RATE_HZ,
-    C_SPEED_SCALE_VAR,
     C_SPEED_SIGNAL_VAR,
     C_VY_INDEX,
     C_VY_RATE,
@@ -51,6 +50,13 @@ from mu_can.estimator.settings import (
     C_YAW_RATE_VAR,
 )
 from mu_can.estimator.signals import Signal
+from mu_can.estimator.speed_signs import (
+    S_SIZE,
+    SPEED_SIGNAL,
+    judge_speed_signs,
+    speed_sign_flags,
+    speed_sign_in_doubt,
+)
 from mu_can.estimator.status import Status
 from mu_can.estimator.steer_compliance import add_compliance_uncertainty, road_wheel_angle
 from mu_can.estimator.vehicle_speed import (
@@ -104,7 +110,8 @@ W_AX_FLIPPED = W_AY_DISSENT + 3  # likewise
 W_SLOPE = W_AY_DISSENT + 4  # the road's grade and bank (road_slope.R_*) from here
 W_STEER_DISSENT = W_SLOPE + R_SIZE  # mean disagreement of v_x^2 delta / l with v_x r in turns
 W_STEER_FLIPPED = W_STEER_DISSENT + 1  # likewise
-W_SIZE = W_STEER_FLIPPED + 1
+W_SPEED_SIGNS = W_STEER_FLIPPED + 1  # the speeds' sign check (speed_signs.S_*) from here
+W_SIZE = W_SPEED_SIGNS + S_SIZE
 
 # The sideslip acceleration v_y' = a_y - v_x r averages to nothing over a few seconds, as v_y
 # itself stays within a few m/s; a yaw-rate or a_y bias does not average out. Its mean over
@@ -120,6 +127,14 @@ _DRIFT_LIMIT_MPS2 = 1.0
 _EVIDENCE_MPS2 = 1.0
 _DISSENT_STEPS_S = 1.0
 _FLIP_ON = 0.5
+# A turn whose |a_y| passes this [m/s^2] has rows that hang on the signs. Below it the
+# tyres are far from saturation, and straight braking on split mu, steered against its yaw
+# (|a_y| under 0.45 m/s^2, v_x r up to 1 m/s^2), keeps the yaw row that tells its sides.
+_TURNING_MPS2 = 0.5
+# The variance of a row that carries nothing [(m/s^2)^2, (rad/s^2)^2]: against the model's
+# sensitivities (some 10 m/s^2 per unit of mu) it informs no state, and S, wide in those
+# rows and uncorrelated across them, stays positive definite.
+_UNKNOWN_SIGN_VAR = 1e8
 # The steering says the sign of the turn only in the tyres' linear range: beyond it a car may
 # be steered against its yaw (countersteer at the limit).
 _STEER_LINEAR_MAX_AY_MPS2 = 4.0
@@ -238,7 +253,10 @@ def condition_step(
     cursor = (cursor + 1) % n_window
     window[W_CURSOR] = cursor
     window[W_COUNT] = min(window[W_COUNT] + 1.0, n_window)
-    flags = calibration_flags(c, calibration)
+    # a wheel or speed signal of the wrong sign is not a radius or a scale: flagged as such,
+    # and neither calibrated nor taken for v_x
+    flipped = judge_speed_signs(window[W_SPEED_SIGNS:W_SPEED_SIGNS + S_SIZE], signals, rate)
+    flags = calibration_flags(c, calibration) | speed_sign_flags(flipped)
     if window[W_COUNT] < n_window:
         return flags | _WARMING_UP
 
@@ -254,8 +272,11 @@ def condition_step(
     if not math.isfinite(vy):
         return flags | _STALE
 
-    # a speed signal beyond its calibratable scale is not used: v_x comes from the wheels
-    use_speed = speed_signal_usable(c, calibration)
+    # a speed signal whose scale is not yet learnt, beyond its calibratable scale or of the
+    # wrong sign is not used: v_x and the reference of a_x's slope come from the wheels, as
+    # if no speed signal were bound
+    use_speed = (speed_signal_usable(c, calibration) and not flipped & (1 << SPEED_SIGNAL)
+                 and math.isfinite(centre[_SPEED]))
     speed_signal = centre[_SPEED] if use_speed else math.nan
     yaw_rate = centre[_YAW] - window[W_YAW_OFFSET]
     ax = centre[_AX]
@@ -276,8 +297,9 @@ def condition_step(
     yaw_acceleration, sxx = windowed_slope(ring_t, ring, _YAW)
     observe_bank(slope, ay - vx * yaw_rate, yaw_rate, yaw_acceleration)
     # a_x - v_x' = g sin(theta) - r v_y
-    _observe_grade(c, slope, calibration, ring, ring_t, centre,
-                   ax - window[W_AX_OFFSET] + yaw_rate * vy, flags & _BRIDGED != 0, sxx)
+    _observe_grade(c, slope, ring, ring_t, centre,
+                   ax - window[W_AX_OFFSET] + yaw_rate * vy, flags & _BRIDGED != 0, sxx,
+                   use_speed)
     if straight:
         # driving straight the yaw rate is 0: the sensor reads its offset
         _running_mean(window, W_YAW_OFFSET, W_YAW_OFFSET_SAMPLES, c[C_YAW_OFFSET_SAMPLES],
@@ -301,7 +323,11 @@ def condition_step(
           and drift < 0.5 * _DRIFT_LIMIT_MPS2):
         window[W_IMPLAUSIBLE] = 0.0  # hysteresis: a sensor that failed once must prove itself
     flags |= _sign_suspect(c, window, ring, ring_t, centre, ay, vx * yaw_rate,
-                           flags & _BRIDGED != 0, p, vx)
+                           flags & _BRIDGED != 0, p, vx, use_speed)
+    # the a_y and r' rows of a turn hang on the signs of a_y, r and the steering: neither is
+    # learnt from before some evidence has confirmed them (their means below 0)
+    lateral_unconfirmed = abs(ay) >= _TURNING_MPS2 and not (
+        window[W_AY_DISSENT] < 0.0 and window[W_STEER_DISSENT] < 0.0)
     if window[W_IMPLAUSIBLE] != 0.0:
         return flags | _IMPLAUSIBLE
     if flags & _SIGN_SUSPECT:
@@ -350,20 +376,39 @@ def condition_step(
         # a_y offset) as its filter has it, its uncertainty on v_y's random walk
         dx[vy_index] = dt * (ay - yaw_rate * vx - slope[R_BANK])
         q[vy_index, vy_index] += integration_variance_rate(slope, False) * dt
+    if lateral_unconfirmed:
+        _drop_lateral_rows(r_cov)
     return flags
+
+
+@numba.njit(cache=True, nogil=True)
+def _drop_lateral_rows(r_cov: NDArray[np.float64]) -> None:
+    """Make the a_y and r' rows of R carry nothing: their noise far beyond any model error
+    (:data:`_UNKNOWN_SIGN_VAR`), uncorrelated with the a_x row.
+
+    The sign evidence needs |v_x r| of :data:`_EVIDENCE_MPS2`, and a turn's entry comes
+    before it: a flipped r there already reads as slip angle the tyres do not have, and r' as
+    a yaw moment of the wrong side. Once a_y's and the steering's means have fallen below 0
+    the rows count again; a step below :data:`_TURNING_MPS2` needs no sign.
+    """
+    for i in (1, 2):
+        for j in range(3):
+            r_cov[i, j] = 0.0
+            r_cov[j, i] = 0.0
+        r_cov[i, i] = _UNKNOWN_SIGN_VAR
 
 
 @numba.njit(cache=True, nogil=True)
 def _observe_grade(
     c: NDArray[np.float64],
     slope: NDArray[np.float64],
-    calibration: NDArray[np.float64],
     ring: NDArray[np.float64],
     ring_t: NDArray[np.float64],
     centre: NDArray[np.float64],
     ax_mps2: float,
     bridged: bool,
     sxx: float,
+    use_speed: bool,
 ) -> None:
     """Update the grade with a_x (``ax_mps2``: offset off, r v_y on) against the slope of
     the reference speed (:func:`_reference_slope`; ``bridged``: the observer rode on a_x).
@@ -372,11 +417,12 @@ def _observe_grade(
     no wheel's slope is the car's. The wheels, as they may slip, only where that slope is
     small too (:data:`~mu_can.estimator.road_slope.STEADY_SPEED_SLOPE_MPS2`), and where the
     four are the reference, only where they agree on it (one spinning up would not). The
-    speed signal only once its scale is learnt (its std below a third of its prior's,
-    ``calibration``): the ring holds it over the scale of each sample's step, and a scale
+    speed signal only where ``use_speed``: once its scale is learnt (its std below a third
+    of its prior's), as the ring holds it over the scale of each sample's step and a scale
     still being learnt (2.5 % within the first two seconds) changes its slope by half a
-    m/s^2. Each wheel speed or the speed signal is a sample of its noise in the windowed
-    slope, whose noise gain is ``sxx`` [s^2]
+    m/s^2, and while neither its scale nor its sign is mismatched; else the wheels are the
+    reference, as without the signal. Each wheel speed or the speed signal is a sample of
+    its noise in the windowed slope, whose noise gain is ``sxx`` [s^2]
     (:func:`~mu_can.estimator.yaw_acceleration.windowed_slope`).
     """
     if c[C_AX_OFFSET_SAMPLES] == 0.0:
@@ -389,9 +435,7 @@ def _observe_grade(
     if not high - low <= STEADY_AX_BAND_MPS2:
         return
     driven = int(c[C_DRIVEN_AXLE])
-    if math.isfinite(centre[_SPEED]):
-        if calibration[K_VARIANCE + SPEED_FACTOR] > c[C_SPEED_SCALE_VAR] / 9.0:
-            return
+    if use_speed:
         noise_var = c[C_SPEED_SIGNAL_VAR]
     elif driven == 2 or bridged:
         low = math.inf
@@ -405,8 +449,8 @@ def _observe_grade(
         noise_var = 0.25 * c[C_WHEEL_SPEED_VAR]  # the mean of four
     else:
         noise_var = 0.5 * c[C_WHEEL_SPEED_VAR]  # the mean of the free axle's two
-    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged)
-    if not (math.isfinite(centre[_SPEED]) or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
+    reference_slope = _reference_slope(c, ring, ring_t, centre, bridged, use_speed)
+    if not (use_speed or abs(reference_slope) <= STEADY_SPEED_SLOPE_MPS2):
         return
     observe_grade(slope, ax_mps2 - reference_slope, noise_var / sxx, c[C_RATE_HZ],
                   ring.shape[0])
@@ -424,6 +468,7 @@ def _sign_suspect(
     bridged: bool,
     p: NDArray[np.float64],
     vx_mps: float,
+    use_speed: bool,
 ) -> int:
     """SIGN_SUSPECT if a_y, the yaw rate, a_x or the steering looks sent with the opposite
     sign, else 0.
@@ -433,12 +478,13 @@ def _sign_suspect(
     one the plausibility check flags). a_x likewise follows the slope s of the reference
     speed over acceleration and braking (:func:`_reference_slope`). The steering model's
     v_x^2 delta / l (``p``'s wheelbase l; sign only, the understeer gradient left out) has
-    the sign of v_x r while |a_y| stays in the tyres' linear range.
+    the sign of v_x r while |a_y| stays in the tyres' linear range. ``use_speed``: as
+    :func:`_reference_slope`'s.
     """
     rate = c[C_RATE_HZ]
     _dissent(window, W_AY_DISSENT, W_AY_FLIPPED, ay_mps2, vx_yaw_rate_mps2, rate)
     _dissent(window, W_AX_DISSENT, W_AX_FLIPPED, centre[_AX],
-             _reference_slope(c, ring, ring_t, centre, bridged), rate)
+             _reference_slope(c, ring, ring_t, centre, bridged, use_speed), rate)
     if abs(ay_mps2) <= _STEER_LINEAR_MAX_AY_MPS2:
         wheelbase = p[P_CG_TO_FRONT] + p[P_CG_TO_REAR]
         _dissent(window, W_STEER_DISSENT, W_STEER_FLIPPED,
@@ -450,7 +496,8 @@ def _sign_suspect(
 
 @numba.njit(cache=True, nogil=True)
 def sign_in_doubt(window: NDArray[np.float64]) -> bool:
-    """True while a_y's, a_x's or the steering's mean disagreement leans to a flipped sign
+    """True while a_y's, a_x's, the steering's or a wheel speed's or the speed signal's
+    (:mod:`~mu_can.estimator.speed_signs`) mean disagreement leans to a flipped sign
     (above 0) before it is certain enough to raise SIGN_SUSPECT: the step then makes no
     measurement update (the radii, learnt driving straight, still are).
 
@@ -459,7 +506,8 @@ def sign_in_doubt(window: NDArray[np.float64]) -> bool:
     disagrees in few steps, and its mean falls below 0 with its first agreeing evidence.
     """
     return (window[W_AY_DISSENT] > 0.0 or window[W_AX_DISSENT] > 0.0
-            or window[W_STEER_DISSENT] > 0.0)
+            or window[W_STEER_DISSENT] > 0.0
+            or speed_sign_in_doubt(window[W_SPEED_SIGNS:W_SPEED_SIGNS + S_SIZE]))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -497,11 +545,13 @@ def _reference_slope(
     ring_t: NDArray[np.float64],
     centre: NDArray[np.float64],
     bridged: bool,
+    use_speed: bool,
 ) -> float:
-    """The slope over the window of the speed over ground, else of the undriven axle's mean
+    """The slope over the window of the speed over ground (if ``use_speed``: bound, its
+    scale learnt, and neither its scale nor its sign mismatched), else of the undriven axle's mean
     wheel speed, else (all-wheel drive, or ``bridged``: the reference wheels slip) of the
     four's [m/s^2]: braked or spinning, wheels still slow down or speed up with the car."""
-    if math.isfinite(centre[_SPEED]):
+    if use_speed:
         return windowed_slope(ring_t, ring, _SPEED)[0]
     driven = int(c[C_DRIVEN_AXLE])
     if driven == 2 or bridged:
@@ -556,7 +606,7 @@ def _learn_accel_x_offset(
         # braking as the observer judges it, on a_x with the offset learnt so far taken off
         if not ring[k, _AX] - window[W_AX_OFFSET] > BRAKING_MPS2:
             return
-    if use_speed and math.isfinite(centre[_SPEED]):
+    if use_speed:
         slope = windowed_slope(ring_t, ring, _SPEED)[0]
     else:
         driven = int(c[C_DRIVEN_AXLE])
