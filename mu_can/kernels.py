@@ -73,14 +73,20 @@ ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
     "mu_can.estimator.multiple_model.combine_forms": (
         "none", ("float64", "float64", "float64", _F1, _I1, _F1, _F2, _I1, _F1, _F2, _I1, _F2),
     ),
+    # the daemon's step after the compiled one: its status bits, then the forms' evidence
+    # from their statuses and log-likelihoods, and their mixture (the forms' mu are read-only)
+    "mu_can.estimator.step_runs.settle_status": ("int64", ("int64", "boolean")),
+    "mu_can.estimator.multiple_model.weigh_forms": (
+        "int64", ("float64", "float64", "float64", _F1, "int64", "float64", "int64", "float64"),
+    ),
+    "mu_can.estimator.multiple_model.mix_forms": (
+        "none", ("float64", _READ_ONLY_F1, _F1, _F1, _READ_ONLY_F1, _F1, _F1, _F1, _F1, _F1),
+    ),
     # the estimator's construction: the static load split and the prior's levels
     "mu_can.vehicle.kernels.vertical_loads": (
         "UniTuple(float64, 4)", (_F1, "float64", "float64"),
     ),
     "mu_can.estimator.levels.write_levels": ("none", (_F1, _F2, _F1, "float64", _F2, _F1)),
-    "mu_can.estimator.multiple_model.mix_estimates": (
-        "none", ("float64", _READ_ONLY_F1, _F1, _READ_ONLY_F1, _F1, _F1, _F1),
-    ),
     "mu_can.decoding.compiled_fields.store_fields": (
         "int64", (("uint8", 1), ("uint64", 2), _F2, _I1, _F1, _I1, "int64"),
     ),

@@ -33,7 +33,6 @@ from mu_can.estimator.status import (
     NO_UPDATE,
     NOT_EXCITED_ANY,
     Status,
-    informed,
 )
 from mu_can.estimator.step import estimate_step
 from mu_can.estimator.step_runs import (
@@ -51,6 +50,7 @@ from mu_can.estimator.step_runs import (
     ROW_MU,
     ROW_STD,
     estimate_steps,
+    settle_status,
 )
 from mu_can.estimator.stiffness import K_SCALES, initial_stiffness, stiffness_buffer_size
 from mu_can.estimator.vehicle_speed import V_SPEED, initial_speed_state
@@ -75,7 +75,6 @@ some force the model lacks (drag, a slipping speed reference), not of the tyre."
 _NO_UPDATE = int(NO_UPDATE)
 _LOW_SPEED = int(Status.LOW_SPEED)
 _DISCARDS_LEARNT = int(DISCARDS_LEARNT)
-_FILTER_RESET = int(Status.FILTER_RESET)
 _RELEARNING = int(Status.RELEARNING)
 
 Filter = CubatureKalmanFilter | UnscentedKalmanFilter | ExtendedKalmanFilter
@@ -208,6 +207,7 @@ class MuEstimator:
         # bound once, unchecked: the buffers below are of the types the step was built for
         self._estimate_step = estimate_step.unchecked
         self._estimate_steps = estimate_steps.unchecked
+        self._settle_status = settle_status.unchecked
         self._carried = np.zeros(CARRIED_SIZE, dtype=np.int64)
         self._results = np.zeros(RESULT_SIZE)
         self._log_likelihoods = np.zeros(0)
@@ -397,12 +397,8 @@ class MuEstimator:
             self._reset_lateral_velocity()
         if flags & _DISCARDS_LEARNT:
             self.discard_learnt()
-        elif flags & _FILTER_RESET:
-            self._relearning = True
-        elif self._relearning and informed(flags):
-            self._relearning = False
-        if self._relearning:
-            flags |= _RELEARNING
+        flags = self._settle_status(flags, self._relearning)
+        self._relearning = flags & _RELEARNING != 0
         self.status = flags
         return flags
 

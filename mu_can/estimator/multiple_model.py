@@ -61,6 +61,59 @@ def mix_estimates(
 
 
 @numba.njit(cache=True, nogil=True)
+def mix_forms(
+    weight: float,
+    mu_a: NDArray[np.float64],
+    std_a: NDArray[np.float64],
+    levels_a: NDArray[np.float64],
+    mu_b: NDArray[np.float64],
+    std_b: NDArray[np.float64],
+    levels_b: NDArray[np.float64],
+    mu_out: NDArray[np.float64],
+    std_out: NDArray[np.float64],
+    levels_out: NDArray[np.float64],
+) -> None:
+    """The forms' estimates (a: exact, b: normalised) mixed with the normalised form's
+    probability ``weight``: mu and std per wheel, each axle's and the road's levels
+    (:mod:`~mu_can.estimator.levels`), and the floor both forms share (the same inputs give
+    both the same)."""
+    mix_estimates(weight, mu_a, std_a, mu_b, std_b, mu_out, std_out)
+    mix_estimates(weight, levels_a[:N_LEVELS], levels_a[N_LEVELS:L_MU_IN_USE],
+                  levels_b[:N_LEVELS], levels_b[N_LEVELS:L_MU_IN_USE], levels_out[:N_LEVELS],
+                  levels_out[N_LEVELS:L_MU_IN_USE])
+    levels_out[L_MU_IN_USE] = levels_a[L_MU_IN_USE]
+
+
+@numba.njit(cache=True, nogil=True)
+def weigh_forms(
+    prior_log_odds: float,
+    limit: float,
+    prior_probability: float,
+    evidence: NDArray[np.float64],
+    exact_status: int,
+    exact_log_likelihood: float,
+    normalised_status: int,
+    normalised_log_likelihood: float,
+) -> int:
+    """Bank a step's evidence between the forms, from their statuses and known-speed
+    log-likelihoods, into ``evidence`` (2,): the banked evidence and the normalised form's
+    probability, from step to step. Return the mixture's status bits: the likelier form's,
+    and a restart of either form, which is worth knowing."""
+    either = exact_status | normalised_status
+    if either & _DISCARDS_LEARNT:
+        # banked on inputs that were false, as the forms' states
+        evidence[0] = 0.0
+        evidence[1] = prior_probability
+    if not either & _NO_EVIDENCE and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
+        gain = normalised_log_likelihood - exact_log_likelihood
+        if math.isfinite(gain):  # NaN where a likelihood's covariance was not PD
+            evidence[0] = min(max(evidence[0] + gain, -limit), limit)
+            evidence[1] = 1.0 / (1.0 + math.exp(prior_log_odds - evidence[0]))
+    likely_status = exact_status if evidence[1] < 0.5 else normalised_status
+    return likely_status | either & _FILTER_RESET
+
+
+@numba.njit(cache=True, nogil=True)
 def combine_forms(
     prior_log_odds: float,
     limit: float,
@@ -78,35 +131,17 @@ def combine_forms(
     """What :meth:`MultipleModelEstimator.step` does after its forms' steps, over a run of
     steps: the forms' statuses, log-likelihoods and rows
     (:data:`~mu_can.estimator.step_runs.ROW_SIZE`) in, the mixture's into ``statuses`` and
-    ``rows``. ``evidence`` (2,) holds the banked evidence and the normalised form's
-    probability from step to step."""
+    ``rows``; ``evidence`` as :func:`weigh_forms` keeps it."""
     for k in range(statuses.shape[0]):
-        exact_status = exact_statuses[k]
-        normalised_status = normalised_statuses[k]
-        either = exact_status | normalised_status
-        if either & _DISCARDS_LEARNT:
-            evidence[0] = 0.0
-            evidence[1] = prior_probability
-        if not either & _NO_EVIDENCE and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
-            gain = normalised_log_likelihoods[k] - exact_log_likelihoods[k]
-            if math.isfinite(gain):
-                evidence[0] = min(max(evidence[0] + gain, -limit), limit)
-                evidence[1] = 1.0 / (1.0 + math.exp(prior_log_odds - evidence[0]))
-        weight = evidence[1]
+        statuses[k] = weigh_forms(prior_log_odds, limit, prior_probability, evidence,
+                                  exact_statuses[k], exact_log_likelihoods[k],
+                                  normalised_statuses[k], normalised_log_likelihoods[k])
         a = exact_rows[k]
         b = normalised_rows[k]
         out = rows[k]
-        mix_estimates(weight, a[ROW_MU:ROW_STD], a[ROW_STD:ROW_LEVELS], b[ROW_MU:ROW_STD],
-                      b[ROW_STD:ROW_LEVELS], out[ROW_MU:ROW_STD], out[ROW_STD:ROW_LEVELS])
-        levels_a = a[ROW_LEVELS:]
-        levels_b = b[ROW_LEVELS:]
-        levels_out = out[ROW_LEVELS:]
-        mix_estimates(weight, levels_a[:N_LEVELS], levels_a[N_LEVELS:L_MU_IN_USE],
-                      levels_b[:N_LEVELS], levels_b[N_LEVELS:L_MU_IN_USE],
-                      levels_out[:N_LEVELS], levels_out[N_LEVELS:L_MU_IN_USE])
-        levels_out[L_MU_IN_USE] = levels_a[L_MU_IN_USE]
-        likely_status = exact_status if weight < 0.5 else normalised_status
-        statuses[k] = likely_status | either & _FILTER_RESET
+        mix_forms(evidence[1], a[ROW_MU:ROW_STD], a[ROW_STD:ROW_LEVELS], a[ROW_LEVELS:],
+                  b[ROW_MU:ROW_STD], b[ROW_STD:ROW_LEVELS], b[ROW_LEVELS:],
+                  out[ROW_MU:ROW_STD], out[ROW_STD:ROW_LEVELS], out[ROW_LEVELS:])
 
 
 class MultipleModelEstimator:
@@ -139,22 +174,32 @@ class MultipleModelEstimator:
         )
         self._prior = settings.form_prior_log_odds
         self._limit = settings.form_evidence_limit
-        self.evidence = 0.0
-        """Banked ln-likelihood ratio, normalised over exact, within +-form_evidence_limit."""
-        self.normalised_probability = self._prior_probability = 1.0 / (1.0 + math.exp(self._prior))
+        self._prior_probability = 1.0 / (1.0 + math.exp(self._prior))
+        # the banked evidence and the normalised form's probability (weigh_forms)
+        self._evidence = np.array([0.0, self._prior_probability])
         self.mu = np.empty(4)
         self.std = np.empty(4)
         self.levels = np.empty(L_SIZE)
-        # bound once, unchecked: the forms' mu and std, their levels' slices and these are
-        # the kernel's types (1-D contiguous float64)
-        self._mix_estimates = mix_estimates.unchecked
+        # bound once, unchecked: the forms' mu, std and levels and these are the kernels'
+        # types (1-D contiguous float64)
+        self._mix_forms = mix_forms.unchecked
+        self._weigh_forms = weigh_forms.unchecked
         self._combine_forms = combine_forms.unchecked
-        self._evidence = np.zeros(2)
         # the forms' statuses, log-likelihoods and rows of a run of steps (run_steps)
         self._run: tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64],
                          NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]] | None = None
         self.status = self.exact.status
         self._mix()
+
+    @property
+    def evidence(self) -> float:
+        """Banked ln-likelihood ratio, normalised over exact, within +-form_evidence_limit."""
+        return float(self._evidence[0])
+
+    @property
+    def normalised_probability(self) -> float:
+        """The normalised form's probability, from the prior odds and the banked evidence."""
+        return float(self._evidence[1])
 
     @property
     def vx_mps(self) -> float:
@@ -187,18 +232,12 @@ class MultipleModelEstimator:
         :meth:`MuEstimator.step <mu_can.estimator.mu_estimator.MuEstimator.step>`."""
         exact_status = self.exact.step(t_ns, signals)
         normalised_status = self.normalised.step(t_ns, signals)
-        if (exact_status | normalised_status) & _DISCARDS_LEARNT:
-            self._forget_evidence()  # banked on inputs that were false, as the forms' states
-        updated = not (exact_status | normalised_status) & _NO_EVIDENCE
-        if updated and exact_status & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
-            gain = (self.normalised.innovation_log_likelihood
-                    - self.exact.innovation_log_likelihood)
-            if math.isfinite(gain):  # NaN where a likelihood's covariance was not PD
-                self.evidence = min(max(self.evidence + gain, -self._limit), self._limit)
-                self.normalised_probability = 1.0 / (1.0 + math.exp(self._prior - self.evidence))
+        self.status = self._weigh_forms(self._prior, self._limit, self._prior_probability,
+                                        self._evidence, exact_status,
+                                        self.exact.innovation_log_likelihood,
+                                        normalised_status,
+                                        self.normalised.innovation_log_likelihood)
         self._mix()
-        # the likelier form's bits; a restart of either form is worth knowing
-        self.status = self._likely().status | (exact_status | normalised_status) & _FILTER_RESET
         return self.status
 
     def run_steps(
@@ -223,13 +262,8 @@ class MultipleModelEstimator:
         n_statuses, n_ll, n_rows = run[3][:n], run[4][:n], run[5][:n]
         self.exact.run_steps(t_ns, signals, e_statuses, e_rows, e_ll)
         self.normalised.run_steps(t_ns, signals, n_statuses, n_rows, n_ll)
-        evidence = self._evidence
-        evidence[0] = self.evidence
-        evidence[1] = self.normalised_probability
-        self._combine_forms(self._prior, self._limit, self._prior_probability, evidence,
+        self._combine_forms(self._prior, self._limit, self._prior_probability, self._evidence,
                             e_statuses, e_ll, e_rows, n_statuses, n_ll, n_rows, statuses, rows)
-        self.evidence = float(evidence[0])
-        self.normalised_probability = float(evidence[1])
         last = rows[n - 1]
         self.mu[:] = last[ROW_MU:ROW_STD]
         self.std[:] = last[ROW_STD:ROW_LEVELS]
@@ -249,8 +283,8 @@ class MultipleModelEstimator:
 
     def _forget_evidence(self) -> None:
         """Back to the prior odds of the two forms."""
-        self.evidence = 0.0
-        self.normalised_probability = self._prior_probability
+        self._evidence[0] = 0.0
+        self._evidence[1] = self._prior_probability
 
     def _likely(self) -> MuEstimator:
         """The form the evidence favours."""
@@ -258,17 +292,10 @@ class MultipleModelEstimator:
 
     def _mix(self) -> None:
         """Write ``mu`` and ``std``: the two forms' estimates mixed by their probabilities."""
-        weight = self.normalised_probability
-        self._mix_estimates(weight, self.exact.mu, self.exact.std, self.normalised.mu,
-                            self.normalised.std, self.mu, self.std)
-        a = self.exact.levels
-        b = self.normalised.levels
-        out = self.levels
-        self._mix_estimates(weight, a[:N_LEVELS], a[N_LEVELS:L_MU_IN_USE], b[:N_LEVELS],
-                            b[N_LEVELS:L_MU_IN_USE], out[:N_LEVELS],
-                            out[N_LEVELS:L_MU_IN_USE])
-        # the same inputs give both forms the same floor
-        out[L_MU_IN_USE] = a[L_MU_IN_USE]
+        exact = self.exact
+        normalised = self.normalised
+        self._mix_forms(self._evidence[1], exact.mu, exact.std, exact.levels, normalised.mu,
+                        normalised.std, normalised.levels, self.mu, self.std, self.levels)
 
 
 def make_estimator(

@@ -50,6 +50,21 @@ _RELEARNING = int(Status.RELEARNING)
 
 
 @numba.njit(cache=True, nogil=True)
+def settle_status(flags: int, relearning: bool) -> int:
+    """The status bits of a step whose compiled step returned ``flags``, RELEARNING among
+    them while nothing learnt is held: set by a restart or a discard of what was learnt
+    (``relearning`` is the last step's state), cleared by the first step that informs some
+    wheel. Both the daemon's steps and the runs of :func:`estimate_steps` end here."""
+    if flags & (_DISCARDS_LEARNT | _FILTER_RESET):
+        relearning = True
+    elif relearning and not flags & _NO_UPDATE and flags & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
+        relearning = False
+    if relearning:
+        return flags | _RELEARNING
+    return flags
+
+
+@numba.njit(cache=True, nogil=True)
 def estimate_steps(
     start: int,
     t_s: NDArray[np.float64],
@@ -144,12 +159,8 @@ def estimate_steps(
             return k
         if not no_update and updated == 0:
             results[RESULT_NIS] = nis
-        if flags & _FILTER_RESET:
-            relearning = True
-        elif relearning and not no_update and flags & _NOT_EXCITED_ANY != _NOT_EXCITED_ANY:
-            relearning = False
-        if relearning:
-            flags |= _RELEARNING
+        flags = settle_status(flags, relearning)
+        relearning = flags & _RELEARNING != 0
         status = flags
         statuses[k] = flags
         log_likelihoods[k] = log_likelihood
