@@ -20,7 +20,9 @@ the origin, 0 at the last knot), beyond the last knot it stays at the last value
 
 The curve of one direction lives in a flat float64 array (:func:`pack_curve`): the knot
 count, then the demands, the values and the slopes, each :data:`MAX_KNOTS` long with the
-origin as knot 0.
+origin as knot 0. The kernels read a curve where it starts in a larger array (the vehicle's
+packed parameters): a slice of it, made at each of the many calls of a step, would cost a
+reference count's increment and decrement each time.
 """
 
 from __future__ import annotations
@@ -110,24 +112,25 @@ def _monotone_slopes(d: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[
 
 
 @_jit
-def curve_value(curve: NDArray[np.float64], demand: float) -> tuple[float, float]:
-    """``g(d)`` and ``g'(d)`` of a packed curve at ``demand`` >= 0."""
-    n = int(curve[0])
-    base_g = 1 + (MAX_KNOTS + 1)
-    base_s = 1 + 2 * (MAX_KNOTS + 1)
-    if demand >= curve[n]:
-        return curve[base_g + n - 1], 0.0
+def curve_value(curves: NDArray[np.float64], start: int, demand: float) -> tuple[float, float]:
+    """``g(d)`` and ``g'(d)`` at ``demand`` >= 0 of the packed curve at ``curves[start:]``."""
+    n = int(curves[start])
+    base_d = start + 1
+    base_g = start + 1 + (MAX_KNOTS + 1)
+    base_s = start + 1 + 2 * (MAX_KNOTS + 1)
+    if demand >= curves[base_d + n - 1]:
+        return curves[base_g + n - 1], 0.0
     k = 1
-    while curve[1 + k] <= demand:
+    while curves[base_d + k] <= demand:
         k += 1
     # demand lies in [d_{k-1}, d_k)
-    d0 = curve[k]
-    width = curve[1 + k] - d0
+    d0 = curves[base_d + k - 1]
+    width = curves[base_d + k] - d0
     t = (demand - d0) / width
-    g0 = curve[base_g + k - 1]
-    g1 = curve[base_g + k]
-    m0 = curve[base_s + k - 1] * width
-    m1 = curve[base_s + k] * width
+    g0 = curves[base_g + k - 1]
+    g1 = curves[base_g + k]
+    m0 = curves[base_s + k - 1] * width
+    m1 = curves[base_s + k] * width
     t2 = t * t
     t3 = t2 * t
     value = ((2 * t3 - 3 * t2 + 1) * g0 + (t3 - 2 * t2 + t) * m0
@@ -153,11 +156,13 @@ def curve_forces(
     kappa: float,
     cx_per_load: float,
     cy_per_load: float,
-    curve_x: NDArray[np.float64],
-    curve_y: NDArray[np.float64],
+    curves: NDArray[np.float64],
+    start_x: int,
+    start_y: int,
     normalised: bool,
 ) -> tuple[float, float, float, float]:
-    """Forces ``(F_x, F_y)`` [N] in the wheel frame and their d/d mu (module docstring).
+    """Forces ``(F_x, F_y)`` [N] in the wheel frame and their d/d mu (module docstring), on
+    the packed curves at ``curves[start_x:]`` (longitudinal) and ``curves[start_y:]``.
 
     ``normalised=False``: the stiffness is the road's own, mu scales the peak alone.
     ``normalised=True``: F = mu F* with F* the force at mu = 1 (eq. 4, the whole curve
@@ -170,8 +175,8 @@ def curve_forces(
     if normalised:
         if rho1 < _LINEAR_DEMAND:
             return mu * fz_n * dx1, mu * fz_n * dy1, fz_n * dx1, fz_n * dy1
-        gx, _ = curve_value(curve_x, rho1)
-        gy, _ = curve_value(curve_y, rho1)
+        gx, _ = curve_value(curves, start_x, rho1)
+        gy, _ = curve_value(curves, start_y, rho1)
         fx = fz_n * gx * dx1 / rho1
         fy = fz_n * gy * dy1 / rho1
         return mu * fx, mu * fy, fx, fy
@@ -180,8 +185,8 @@ def curve_forces(
     rho = rho1 / mu
     if rho < _LINEAR_DEMAND:
         return fz_n * dx1, fz_n * dy1, 0.0, 0.0
-    gx, slope_x = curve_value(curve_x, rho)
-    gy, slope_y = curve_value(curve_y, rho)
+    gx, slope_x = curve_value(curves, start_x, rho)
+    gy, slope_y = curve_value(curves, start_y, rho)
     # F = mu F_z g(rho) d1 / rho1 with rho = rho1 / mu: dF/dmu = F_z d1 / rho1 (g - rho g')
     ux = fz_n * dx1 / rho1
     uy = fz_n * dy1 / rho1

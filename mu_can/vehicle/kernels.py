@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.vehicle.force_curves import CURVE_SIZE, SLIP_MAX, curve_forces
+from mu_can.vehicle.force_curves import SLIP_MAX, curve_forces
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     P_CG_HEIGHT,
@@ -218,9 +218,8 @@ def wheel_forces(
     cy *= cy_scale
     if p[P_CURVE_X] == 0.0:  # no knots: Dugoff
         return dugoff_forces(mu, fz_n, alpha_rad, kappa, cx, cy, normalised)
-    fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
-                                p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
-                                p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)
+    fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy, p, P_CURVE_X, P_CURVE_Y,
+                                normalised)
     return fx, fy
 
 
@@ -234,9 +233,8 @@ def wheel_force_sensitivity(
     cx *= cx_scale
     cy *= cy_scale
     if p[P_CURVE_X] != 0.0:  # knots: the tabulated shape
-        _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
-                                      p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
-                                      p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)
+        _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy, p, P_CURVE_X,
+                                      P_CURVE_Y, normalised)
         return dfx, dfy
     s = min(abs(kappa), SLIP_MAX)
     tan_alpha = math.tan(alpha_rad)
