@@ -51,6 +51,9 @@ never vanishes at wheel lock."""
 _LINEAR_DEMAND = 1e-9  # below this resultant demand the tyre is linear: F = F_z c slip
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+# compiled into their callers, as mu_can.vehicle.kernels compiles its per-wheel force
+# functions, for the same reason: no reference counting of the parameters at each force
+_jit_inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
 
 
 def check_curve(points: Sequence[Sequence[float]]) -> str | None:
@@ -111,7 +114,7 @@ def _monotone_slopes(d: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[
     return slopes
 
 
-@_jit
+@_jit_inline
 def curve_value(curves: NDArray[np.float64], start: int, demand: float) -> tuple[float, float]:
     """``g(d)`` and ``g'(d)`` at ``demand`` >= 0 of the packed curve at ``curves[start:]``."""
     n = int(curves[start])
@@ -140,7 +143,7 @@ def curve_value(curves: NDArray[np.float64], start: int, demand: float) -> tuple
     return value, slope
 
 
-@_jit
+@_jit_inline
 def iso_slip(kappa: float) -> float:
     """ISO slip ratio ``(omega R - v) / v`` from the bounded one (ERRATA, eq. 7)."""
     if kappa > 0.0:
@@ -148,7 +151,7 @@ def iso_slip(kappa: float) -> float:
     return kappa
 
 
-@_jit
+@_jit_inline
 def curve_forces(
     mu: float,
     fz_n: float,

@@ -57,6 +57,10 @@ SPEED_FLOOR_MPS = 0.1
 MIN_STIFFNESS_SHARE = 0.3
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+# compiled into their callers, the per-wheel force functions: a call of a compiled function
+# returns a status its caller checks, and across those checks numba keeps a reference on the
+# caller's arrays, counted up and down at each of the step's hundreds of wheel forces
+_jit_inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
 
 
 @_jit
@@ -139,7 +143,7 @@ def wheel_slip(
     return alpha, kappa
 
 
-@_jit
+@_jit_inline
 def dugoff_gain(mu: float, s: float, tan_alpha: float, cx: float, cy: float) -> float:
     """Dugoff's f(lambda) / (1 - s), written so that it stays finite as s -> 1 (eqs. 2-3).
 
@@ -155,7 +159,7 @@ def dugoff_gain(mu: float, s: float, tan_alpha: float, cx: float, cy: float) -> 
     return mu * (2.0 - lam) / (2.0 * demand)
 
 
-@_jit
+@_jit_inline
 def dugoff_gain_mu_derivative(mu: float, s: float, tan_alpha: float, cx: float, cy: float) -> float:
     """d/d mu of :func:`dugoff_gain`: (1 - lambda) / D for lambda < 1, else 0."""
     demand = math.sqrt((cx * s) ** 2 + (cy * tan_alpha) ** 2)
@@ -166,7 +170,7 @@ def dugoff_gain_mu_derivative(mu: float, s: float, tan_alpha: float, cx: float, 
     return (1.0 - lam) / demand
 
 
-@_jit
+@_jit_inline
 def dugoff_forces(
     mu: float,
     fz_n: float,
@@ -195,7 +199,7 @@ def dugoff_forces(
     return fx, fy
 
 
-@_jit
+@_jit_inline
 def stiffnesses_per_load(p: NDArray[np.float64], fz_n: float) -> tuple[float, float]:
     """Longitudinal and cornering stiffness per load at ``fz_n`` [1, 1/rad]: the nominal
     ones falling by the load sensitivity, ``c (1 - q dfz)``, ``dfz = (F_z - F_z0) / F_z0``."""
