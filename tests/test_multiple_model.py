@@ -18,7 +18,9 @@ from mu_can.estimator import (
     make_estimator,
 )
 from mu_can.estimator.multiple_model import mix_estimates
+from mu_can.estimator.signals import Signal
 from mu_can.estimator.step import known_speed_log_likelihood
+from mu_can.estimator.step_runs import ROW_SIZE
 from mu_can.filters._kernels import ROW_WHITENED, SLICE_PYY_FACTOR
 from mu_can.vehicle.parameters import TyreParameters, VehicleParameters
 from tests.own_model_drive import drive, sine_steer
@@ -147,3 +149,31 @@ def test_a_likelihood_whose_covariance_is_not_positive_definite_is_nan():
     # the v_x term taken off is larger than the whole S: no evidence, not a number
     assert math.isnan(known_speed_log_likelihood(0.0, vectors, matrices, np.array([2.0, 0, 0]),
                                                  1.0, np.zeros(3)))
+
+
+def test_step_by_step_and_in_runs_bank_the_same_evidence_and_mix_the_same_estimate():
+    # a drive the normalised form explains, so evidence is banked, with a yaw rate of the
+    # wrong sign early on: implausible inputs, what was learnt and the evidence discarded
+    steps = list(drive(np.full(4, 0.4), 8.0, sine_steer(0.049, 0.5), normalised=True))
+    t_ns = np.array([t for t, _, _ in steps], dtype=np.int64)
+    signals = np.array([s for _, s, _ in steps])
+    flipped = slice(150, 250)
+    signals[flipped, Signal.YAW_RATE] *= -1.0
+    one_by_one = MultipleModelEstimator(VEHICLE, TYRE, EstimatorSettings(**OWN_MODEL))
+    statuses = np.array([one_by_one.step(int(t), s) for t, s in zip(t_ns, signals,
+                                                                      strict=True)])
+    in_runs = MultipleModelEstimator(VEHICLE, TYRE, EstimatorSettings(**OWN_MODEL))
+    run_statuses = np.zeros(len(steps), dtype=np.int64)
+    rows = np.zeros((len(steps), ROW_SIZE))
+    half = len(steps) // 3
+    in_runs.run_steps(t_ns[:half], signals[:half], run_statuses[:half], rows[:half])
+    in_runs.run_steps(t_ns[half:], signals[half:], run_statuses[half:], rows[half:])
+    np.testing.assert_array_equal(run_statuses, statuses)
+    seen = np.bitwise_or.reduce(statuses)
+    assert seen & Status.INPUTS_IMPLAUSIBLE and seen & Status.RELEARNING
+    assert in_runs.evidence == one_by_one.evidence != 0.0
+    assert in_runs.normalised_probability == one_by_one.normalised_probability > 0.5
+    np.testing.assert_array_equal(in_runs.mu, one_by_one.mu)
+    np.testing.assert_array_equal(in_runs.std, one_by_one.std)
+    np.testing.assert_array_equal(in_runs.levels, one_by_one.levels)
+    np.testing.assert_array_equal(rows[-1, :4], one_by_one.mu)
