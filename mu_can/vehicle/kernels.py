@@ -114,7 +114,7 @@ def free_rolling_speed(
     return float(v_body_x * math.cos(steer) + v_body_y * math.sin(steer))
 
 
-@_jit
+@_jit_inline
 def wheel_slip(
     p: NDArray[np.float64],
     wheel: int,
