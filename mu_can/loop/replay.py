@@ -136,8 +136,8 @@ class Replayer:
         next_step = self._next_step_ns
         step = self._step if self._queue is None else self._queue.add
         read = 0
-        for frame in frames:
-            t_ns = frame.t_ns
+        # unpacked in the loop's header: cheaper than four attribute reads a frame
+        for t_ns, arbitration_id, is_extended_id, data, _, _, _, _ in frames:
             read += 1
             if next_step is None:
                 next_step = t_ns
@@ -148,7 +148,7 @@ class Replayer:
             while next_step < t_ns:
                 step(next_step)
                 next_step += period
-            receive(t_ns, frame.arbitration_id, frame.is_extended_id, frame.data)
+            receive(t_ns, arbitration_id, is_extended_id, data)
         self._next_step_ns = next_step
         self.summary.frames_read += read
 
