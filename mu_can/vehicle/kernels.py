@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.vehicle.force_curves import CURVE_SIZE, SLIP_MAX, curve_forces
+from mu_can.vehicle.force_curves import SLIP_MAX, curve_forces
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     P_CG_HEIGHT,
@@ -57,6 +57,10 @@ SPEED_FLOOR_MPS = 0.1
 MIN_STIFFNESS_SHARE = 0.3
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+# compiled into their callers, the per-wheel force functions: a call of a compiled function
+# returns a status its caller checks, and across those checks numba keeps a reference on the
+# caller's arrays, counted up and down at each of the step's hundreds of wheel forces
+_jit_inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
 
 
 @_jit
@@ -110,7 +114,7 @@ def free_rolling_speed(
     return float(v_body_x * math.cos(steer) + v_body_y * math.sin(steer))
 
 
-@_jit
+@_jit_inline
 def wheel_slip(
     p: NDArray[np.float64],
     wheel: int,
@@ -139,7 +143,7 @@ def wheel_slip(
     return alpha, kappa
 
 
-@_jit
+@_jit_inline
 def dugoff_gain(mu: float, s: float, tan_alpha: float, cx: float, cy: float) -> float:
     """Dugoff's f(lambda) / (1 - s), written so that it stays finite as s -> 1 (eqs. 2-3).
 
@@ -155,7 +159,7 @@ def dugoff_gain(mu: float, s: float, tan_alpha: float, cx: float, cy: float) -> 
     return mu * (2.0 - lam) / (2.0 * demand)
 
 
-@_jit
+@_jit_inline
 def dugoff_gain_mu_derivative(mu: float, s: float, tan_alpha: float, cx: float, cy: float) -> float:
     """d/d mu of :func:`dugoff_gain`: (1 - lambda) / D for lambda < 1, else 0."""
     demand = math.sqrt((cx * s) ** 2 + (cy * tan_alpha) ** 2)
@@ -166,7 +170,7 @@ def dugoff_gain_mu_derivative(mu: float, s: float, tan_alpha: float, cx: float, 
     return (1.0 - lam) / demand
 
 
-@_jit
+@_jit_inline
 def dugoff_forces(
     mu: float,
     fz_n: float,
@@ -195,7 +199,7 @@ def dugoff_forces(
     return fx, fy
 
 
-@_jit
+@_jit_inline
 def stiffnesses_per_load(p: NDArray[np.float64], fz_n: float) -> tuple[float, float]:
     """Longitudinal and cornering stiffness per load at ``fz_n`` [1, 1/rad]: the nominal
     ones falling by the load sensitivity, ``c (1 - q dfz)``, ``dfz = (F_z - F_z0) / F_z0``."""
@@ -218,9 +222,8 @@ def wheel_forces(
     cy *= cy_scale
     if p[P_CURVE_X] == 0.0:  # no knots: Dugoff
         return dugoff_forces(mu, fz_n, alpha_rad, kappa, cx, cy, normalised)
-    fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
-                                p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
-                                p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)
+    fx, fy, _, _ = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy, p, P_CURVE_X, P_CURVE_Y,
+                                normalised)
     return fx, fy
 
 
@@ -234,9 +237,8 @@ def wheel_force_sensitivity(
     cx *= cx_scale
     cy *= cy_scale
     if p[P_CURVE_X] != 0.0:  # knots: the tabulated shape
-        _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy,
-                                      p[P_CURVE_X : P_CURVE_X + CURVE_SIZE],
-                                      p[P_CURVE_Y : P_CURVE_Y + CURVE_SIZE], normalised)
+        _, _, dfx, dfy = curve_forces(mu, fz_n, alpha_rad, kappa, cx, cy, p, P_CURVE_X,
+                                      P_CURVE_Y, normalised)
         return dfx, dfy
     s = min(abs(kappa), SLIP_MAX)
     tan_alpha = math.tan(alpha_rad)
