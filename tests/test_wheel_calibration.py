@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from mu_can.config import default_config_path, load_config
-from mu_can.estimator.settings import EstimatorSettings, pack_settings
+from mu_can.estimator.settings import C_RADIUS_VAR, EstimatorSettings, pack_settings
 from mu_can.estimator.signals import N_SIGNALS, Signal
 from mu_can.estimator.status import Status, consumer_may_act
 from mu_can.estimator.wheel_calibration import (
@@ -52,9 +52,10 @@ def _correct(k: np.ndarray, signals: np.ndarray) -> None:
         signals[slot] = corrected(k, i, signals[slot])
 
 
-@pytest.mark.parametrize(("driven_axle", "model"), [("front", "exact"), ("rear", "normalised"),
-                                                    ("all", "exact")])
-def test_the_calibration_kernel_matches_its_oracle_bit_for_bit(driven_axle, model):
+@pytest.mark.parametrize(("driven_axle", "model", "climbing"), [
+    ("front", "exact", False), ("rear", "normalised", False), ("all", "exact", False),
+    ("front", "exact", True), ("all", "normalised", True)])
+def test_the_calibration_kernel_matches_its_oracle_bit_for_bit(driven_axle, model, climbing):
     c, p = _packed(driven_axle, model=model)
     rng = np.random.default_rng(7)
     k = np.zeros(K_SIZE)
@@ -75,12 +76,20 @@ def test_the_calibration_kernel_matches_its_oracle_bit_for_bit(driven_axle, mode
             signals[Signal.SPEED] = 1.03 * v
         ax, yaw, vy = rng.normal(0.0, 0.1), rng.normal(0.0, 0.003), rng.normal(0.0, 0.05)
         _correct(k, signals)
-        learn_calibration(c, p, k, signals, ax, yaw, vy, v, mu, mu_std)
-        oracle.learn(c, p, deviation, variance, moving, signals, ax, yaw, vy, v, mu, mu_std)
+        learn_calibration(c, p, k, signals, ax, yaw, vy, v, mu, mu_std, climbing)
+        oracle.learn(c, p, deviation, variance, moving, signals, ax, yaw, vy, v, mu, mu_std,
+                     climbing)
         assert np.array_equal(k[K_DEVIATION:K_DEVIATION + 5], deviation), step
         assert np.array_equal(k[K_VARIANCE:K_VARIANCE + 5], variance), step
         assert np.array_equal(k[K_MOVING:K_MOVING + 5], moving), step
-    assert calibration_flags(c, k) == Status.WHEEL_RADIUS_MISMATCH
+    if climbing:
+        # each axle's common part and the speed signal's scale are not seen on a climb
+        assert k[K_DEVIATION + 4] == 0.0
+        assert np.all(k[K_VARIANCE:K_VARIANCE + 4] >= 0.25 * c[C_RADIUS_VAR])
+        # the 7 % wheel is 3.4 % off its axle's mean, within two prior sigma
+        assert k[K_DEVIATION + 3] == pytest.approx(0.034, abs=0.005)
+    else:
+        assert calibration_flags(c, k) == Status.WHEEL_RADIUS_MISMATCH
 
 
 def test_known_radius_errors_on_a_straight_cruise_converge_to_their_factors():
@@ -106,7 +115,7 @@ def test_known_radius_errors_on_a_straight_cruise_converge_to_their_factors():
         signals[Signal.ROAD_WHEEL_ANGLE] = 0.0
         signals[Signal.SPEED] = SPEED_SCALE * speed_mps + rng.normal(0.0, 0.05)
         _correct(k, signals)
-        learn_calibration(c, p, k, signals, 0.0, 0.0, 0.0, speed_mps, mu, mu_std)
+        learn_calibration(c, p, k, signals, 0.0, 0.0, 0.0, speed_mps, mu, mu_std, False)
     # a common scale of all five leaves every slip as it is: it is not observable, and the
     # factors are compared with it taken out
     learnt = 1.0 + k[K_DEVIATION:K_DEVIATION + 5]

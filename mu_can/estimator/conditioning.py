@@ -139,6 +139,13 @@ _STRAIGHT_YAW_RATE_RADPS = 0.01
 # left/right radii. Below 0.2 g the tyres' slip angles, the cornering drag the driven wheels
 # make up and the load transfer between their stiffnesses move no slip by 0.05 %.
 _FREE_ROLLING_AX_MPS2 = 0.3
+# Or a steady climb (or descent): |a_x| up to this [m/s^2], a 10 % grade's g sin(theta) and
+# some drag, while a_x less its slowly learnt offset (the sensor's and the grade of the last
+# seconds) is within _FREE_ROLLING_AX_MPS2 and a_x holds steady over the input window (slip
+# lags a change of force). Only each axle's left/right split is learnt there
+# (:func:`~mu_can.estimator.wheel_calibration.learn_calibration`); without it a car that
+# climbs from its start would read its radius errors as slip on the whole climb.
+_CLIMB_AX_MPS2 = 1.0
 _CALIBRATION_MIN_SPEED_MPS = 8.0
 _CALIBRATION_AY_MPS2 = 2.0
 
@@ -309,9 +316,12 @@ def condition_step(
     flags |= slope_flags(slope, window[W_AX_OFFSET])
     if flags & _ROAD_SLOPE:
         return flags  # a slope beyond the model: nothing is learnt from the step
+    free_rolling = abs(ax) <= _FREE_ROLLING_AX_MPS2
+    climbing = (not free_rolling and abs(ax) <= _CLIMB_AX_MPS2
+                and abs(ax - window[W_AX_OFFSET]) <= _FREE_ROLLING_AX_MPS2 and _steady_ax(ring))
     if (abs(ay) <= _CALIBRATION_AY_MPS2 and not flags & _BRIDGED
-            and abs(ax) <= _FREE_ROLLING_AX_MPS2 and vx >= _CALIBRATION_MIN_SPEED_MPS):
-        learn_calibration(c, p, calibration, centre, ax, yaw_rate, vy, vx, x, mu_std)
+            and (free_rolling or climbing) and vx >= _CALIBRATION_MIN_SPEED_MPS):
+        learn_calibration(c, p, calibration, centre, ax, yaw_rate, vy, vx, x, mu_std, climbing)
     u[U_VX] = vx
     u[U_VY] = vy
     u[U_YAW_RATE] = yaw_rate
@@ -354,6 +364,18 @@ def condition_step(
 
 
 @numba.njit(cache=True, nogil=True)
+def _steady_ax(ring: NDArray[np.float64]) -> bool:
+    """a_x holds within :data:`~mu_can.estimator.road_slope.STEADY_AX_BAND_MPS2` over the
+    input window: the drive or brake force, and with it every wheel's slip, is steady."""
+    low = math.inf
+    high = -math.inf
+    for k in range(ring.shape[0]):
+        low = min(low, ring[k, _AX])
+        high = max(high, ring[k, _AX])
+    return bool(high - low <= STEADY_AX_BAND_MPS2)
+
+
+@numba.njit(cache=True, nogil=True)
 def _observe_grade(
     c: NDArray[np.float64],
     slope: NDArray[np.float64],
@@ -381,12 +403,7 @@ def _observe_grade(
     """
     if c[C_AX_OFFSET_SAMPLES] == 0.0:
         return  # a_x's excess over v_x' is not to be learnt (accel_x_offset_time_s 0)
-    low = math.inf
-    high = -math.inf
-    for k in range(ring.shape[0]):
-        low = min(low, ring[k, _AX])
-        high = max(high, ring[k, _AX])
-    if not high - low <= STEADY_AX_BAND_MPS2:
+    if not _steady_ax(ring):
         return
     driven = int(c[C_DRIVEN_AXLE])
     if math.isfinite(centre[_SPEED]):

@@ -165,20 +165,27 @@ def expected_slip(
 
 @numba.njit(cache=True, nogil=True)
 def _learn(
-    c: NDArray[np.float64], k: NDArray[np.float64], factor: int, prior: float, ratio: float
+    c: NDArray[np.float64], k: NDArray[np.float64], factor: int, prior: float, ratio: float,
+    unobserved_variance: float,
 ) -> None:
     """One scalar Kalman update of ``factor`` by a corrected reading's ``ratio`` to the
-    reference (1 if the factor is right), and of its running mean innovation."""
+    reference (1 if the factor is right), and of its running mean innovation.
+
+    ``unobserved_variance`` is the share of the factor's variance the ratio does not see
+    (the axle's common part, on a climb: :func:`learn_calibration`): the update takes the
+    variance no lower than that, nor raises it.
+    """
     if prior == 0.0 or not math.isfinite(ratio):
         return
-    variance = k[K_VARIANCE + factor] + c[C_CALIBRATION_PROCESS_VAR] * prior
+    before = k[K_VARIANCE + factor]
+    variance = before + c[C_CALIBRATION_PROCESS_VAR] * prior
     gain = variance / (variance + c[C_CALIBRATION_MEASUREMENT_VAR] * prior)
     innovation = min(max(ratio - 1.0, -_MAX_INNOVATION), _MAX_INNOVATION)
     moving_gain = min(1.0, 1.0 / (_MOVING_TIME_S * c[C_RATE_HZ]))
     k[K_MOVING + factor] += (innovation - k[K_MOVING + factor]) * moving_gain
     # the reading over truth is (1 + deviation)(1 + innovation): the update in that space
     k[K_DEVIATION + factor] = (1.0 + k[K_DEVIATION + factor]) * (1.0 + gain * innovation) - 1.0
-    k[K_VARIANCE + factor] = variance * (1.0 - gain)
+    k[K_VARIANCE + factor] = max(variance * (1.0 - gain), min(before, unobserved_variance))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -193,6 +200,7 @@ def learn_calibration(
     vx_mps: float,
     mu: NDArray[np.float64],
     mu_std: NDArray[np.float64],
+    climbing: bool,
 ) -> None:
     """Learn the factors from one free-rolling step's corrected readings ``centre``.
 
@@ -200,7 +208,32 @@ def learn_calibration(
     force (what the tyres carry), ``yaw_rate_radps`` with its offset taken off. A wheel whose
     factor is mismatched is left out of the reference (its own factor still learns, so that
     the flag clears when the fault does); with every wheel mismatched all four make it.
+
+    ``climbing``: a steady drive force beyond free rolling's, as up a grade. The driven
+    axle's slip then hangs on the configured slip stiffness, a third off across tyres: on a
+    6 % climb 0.5 % of drive slip known to 0.15 %, which the axles' factors would take up
+    and every later slip carry. Both wheels of an axle slip alike, so each wheel is taken
+    against its axle's mean only: the left/right split is learnt, the axles' common parts
+    (a quarter of the prior variance each) and the speed signal's scale are not.
     """
+    if climbing:
+        front = 0.5 * (
+            _implied_speed(c, p, centre, 0, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu, mu_std)
+            + _implied_speed(c, p, centre, 1, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu,
+                             mu_std))
+        rear = 0.5 * (
+            _implied_speed(c, p, centre, 2, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu, mu_std)
+            + _implied_speed(c, p, centre, 3, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu,
+                             mu_std))
+        if not (front > 0.0 and rear > 0.0):
+            return
+        common = 0.25 * c[C_RADIUS_VAR]
+        for w in range(4):
+            axle = front if w < 2 else rear
+            _learn(c, k, w, c[C_RADIUS_VAR], _implied_speed(
+                c, p, centre, w, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu, mu_std) / axle,
+                common)
+        return
     implied = (
         _implied_speed(c, p, centre, 0, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu, mu_std),
         _implied_speed(c, p, centre, 1, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu, mu_std),
@@ -221,8 +254,8 @@ def learn_calibration(
     if not reference > 0.0:
         return
     for w in range(4):
-        _learn(c, k, w, c[C_RADIUS_VAR], implied[w] / reference)
-    _learn(c, k, SPEED_FACTOR, c[C_SPEED_SCALE_VAR], centre[_SPEED] / reference)
+        _learn(c, k, w, c[C_RADIUS_VAR], implied[w] / reference, 0.0)
+    _learn(c, k, SPEED_FACTOR, c[C_SPEED_SCALE_VAR], centre[_SPEED] / reference, 0.0)
 
 
 @numba.njit(cache=True, nogil=True)

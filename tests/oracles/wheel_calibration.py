@@ -88,26 +88,37 @@ def learn(c: NDArray[np.float64], p: NDArray[np.float64], deviation: NDArray[np.
           variance: NDArray[np.float64], moving: NDArray[np.float64],
           signals: NDArray[np.float64], ax_mps2: float, yaw_rate: float, vy_mps: float,
           vx_mps: float, mu: NDArray[np.float64],
-          mu_std: NDArray[np.float64]) -> None:
+          mu_std: NDArray[np.float64], climbing: bool = False) -> None:
     """One free-rolling step: ``deviation`` (factor - 1), ``variance`` and ``moving`` (the
-    innovation's running mean over 0.2 s) (5,) in place."""
+    innovation's running mean over 0.2 s) (5,) in place. ``climbing``: each wheel against
+    its axle's mean, the speed signal not at all, no factor's variance below a quarter of
+    the prior's (the axle's common part, unseen) unless it was already."""
     speeds = [implied_speed(c, p, signals, w, ax_mps2, yaw_rate, vy_mps, vx_mps, mu, mu_std)
               for w in range(4)]
-    good = [w for w in range(4) if not mismatched(c, deviation, moving, w)] or [0, 1, 2, 3]
-    reference = 0.0
-    for w in good:
-        reference += speeds[w]
-    reference /= len(good)
-    if not reference > 0.0:
-        return
-    ratios = [s / reference for s in speeds] + [signals[8] / reference]
+    if climbing:
+        axles = [0.5 * (speeds[0] + speeds[1]), 0.5 * (speeds[2] + speeds[3])]
+        if not (axles[0] > 0.0 and axles[1] > 0.0):
+            return
+        ratios = [s / axles[w // 2] for w, s in enumerate(speeds)]
+        unseen = 0.25 * c[C_RADIUS_VAR]
+    else:
+        good = [w for w in range(4) if not mismatched(c, deviation, moving, w)] or [0, 1, 2, 3]
+        reference = 0.0
+        for w in good:
+            reference += speeds[w]
+        reference /= len(good)
+        if not reference > 0.0:
+            return
+        ratios = [s / reference for s in speeds] + [signals[8] / reference]
+        unseen = 0.0
     for i, ratio in enumerate(ratios):
         prior = _prior(c, i)
         if prior == 0.0 or not math.isfinite(ratio):
             continue
-        var = variance[i] + c[C_CALIBRATION_PROCESS_VAR] * prior
+        before = variance[i]
+        var = before + c[C_CALIBRATION_PROCESS_VAR] * prior
         gain = var / (var + c[C_CALIBRATION_MEASUREMENT_VAR] * prior)
         innovation = min(max(ratio - 1.0, -0.2), 0.2)
         moving[i] += (innovation - moving[i]) * min(1.0, 1.0 / (0.2 * c[C_RATE_HZ]))
         deviation[i] = (1.0 + deviation[i]) * (1.0 + gain * innovation) - 1.0
-        variance[i] = var * (1.0 - gain)
+        variance[i] = max(var * (1.0 - gain), min(before, unseen))
