@@ -140,9 +140,11 @@ _STRAIGHT_YAW_RATE_RADPS = 0.01
 # make up and the load transfer between their stiffnesses move no slip by 0.05 %.
 _FREE_ROLLING_AX_MPS2 = 0.3
 # Or a steady climb (or descent): |a_x| up to this [m/s^2], a 10 % grade's g sin(theta) and
-# some drag, while a_x less its slowly learnt offset (the sensor's and the grade of the last
-# seconds) is within _FREE_ROLLING_AX_MPS2 and a_x holds steady over the input window (slip
-# lags a change of force). Only each axle's left/right split is learnt there
+# some drag, while a_x less the grade the car feels (the learnt offset and the grade
+# filter's excess: :mod:`~mu_can.estimator.road_slope`) is within _FREE_ROLLING_AX_MPS2 and
+# a_x holds steady over the input window (slip lags a change of force). A drive and a brake
+# force at once look alike; they load the axles apart but an axle's two wheels alike, so
+# only each axle's left/right split is learnt there
 # (:func:`~mu_can.estimator.wheel_calibration.learn_calibration`); without it a car that
 # climbs from its start would read its radius errors as slip on the whole climb.
 _CLIMB_AX_MPS2 = 1.0
@@ -318,7 +320,7 @@ def condition_step(
         return flags  # a slope beyond the model: nothing is learnt from the step
     free_rolling = abs(ax) <= _FREE_ROLLING_AX_MPS2
     climbing = (not free_rolling and abs(ax) <= _CLIMB_AX_MPS2
-                and abs(ax - window[W_AX_OFFSET]) <= _FREE_ROLLING_AX_MPS2 and _steady_ax(ring))
+                and abs(ax_kinematic) <= _FREE_ROLLING_AX_MPS2 and _steady_ax(ring))
     if (abs(ay) <= _CALIBRATION_AY_MPS2 and not flags & _BRIDGED
             and (free_rolling or climbing) and vx >= _CALIBRATION_MIN_SPEED_MPS):
         learn_calibration(c, p, calibration, centre, ax, yaw_rate, vy, vx, x, mu_std, climbing)
