@@ -57,9 +57,11 @@ K_WORK = K_ROW_VAR + 3  # 2 n + 6 + 2 S_SIZE slots: two state points, their pred
 LOG_STEP = 0.01
 """Step of theta in the central differences of J [1]."""
 
-LEARN_MIN_ACCEL_MPS2 = 1.0
-"""|a_x| from which the longitudinal factors learn [m/s^2]: at 0.1 g the tyre force is some
-ten times the drag and rolling resistance of a car at 100 km/h."""
+LEARN_MIN_ACCEL_MPS2 = 0.5
+"""|a_x| from which the longitudinal factors learn [m/s^2]: at 0.05 g the tyre force is some
+five times the drag and rolling resistance of a car at 100 km/h, and a 6 % climb's steady
+drive (0.06 g) teaches them; unlearnt, its drive slip on a tyre softer than the configured
+one read as a tyre near its limit, mu 0.9 falling to 0.5 within six seconds."""
 
 
 def stiffness_buffer_size(n_states: int) -> int:
