@@ -148,13 +148,17 @@ def update_vehicle_speed(
         fastest = 0
         for w in range(4):
             v = wheel_reference_speed(p, w, signals[w], yaw_rate, vy_mps, delta)
+            free = (driven == 0 and w >= 2) or (driven == 1 and w < 2)
             if braking:
-                if v > reference:
+                # a driven wheel may still spin from the drive as the brake comes on (a
+                # climb's drive near the limit, released): under front or rear drive the
+                # free wheels, which no torque turns faster than the car, give the reference
+                if v > reference and (free or driven == 2):
                     reference = v
                     fastest = w
             elif driven == 2:
                 reference = min(reference, v)
-            elif (driven == 0 and w >= 2) or (driven == 1 and w < 2):
+            elif free:
                 # a free wheel's tyre carries its rolling resistance, -f_r F_z: it rolls slow
                 reference += v / (1.0 - p[P_ROLLING_RESISTANCE]
                                   / slip_stiffness_per_load(c, p, mu, mu_std, w))
