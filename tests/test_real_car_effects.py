@@ -145,10 +145,6 @@ EFFECTS: dict[str, tuple[tuple[str, ...], dict[str, object]]] = {
 config's (or the plant's vehicle and tyre)."""
 
 XFAIL: dict[tuple[str, str], str] = {
-    ("grade_6%", "paper_dry"): (
-        "fl fr front road mu+2std<0.6 at low use 1.5-1.8%, rear 1.5%; rear and road "
-        "confidently wrong 0.2%: a sustained climb's drive force read through the generic "
-        "longitudinal stiffness looks like low friction"),
     ("flipped_YAW_RATE", "paper_dry"): (
         "fl fr front road mu+2std<0.6 at low use 9.1-9.2%: the front falls at the turn's "
         "entry, before v_x r is large enough to weigh the sign"),
