@@ -117,6 +117,9 @@ EFFECTS: dict[str, tuple[tuple[str, ...], dict[str, object]]] = {
     "none": ((), {}),
     "grade_6%": (("--road", "grade=6%"), {}),
     "bank_3%": (("--road", "bank=3%"), {}),
+    # a production car's radii on a climb from the start, where |a_x| is beyond free rolling's
+    "grade_6%_radii_1%": (("--road", "grade=6%", "--sensor-effect",
+                           "wheel_radius=0.8%/-0.5%/0.3%/-1%"), {}),
     "speed_signal_2.5%_high": (("--sensor-effect", "speed_scale=1.025"),
                                {"speed_signal": True}),
     "speed_signal_8%_high": (("--sensor-effect", "speed_scale=1.08"), {"speed_signal": True}),
