@@ -83,11 +83,13 @@ def test_the_calibration_kernel_matches_its_oracle_bit_for_bit(driven_axle, mode
         assert np.array_equal(k[K_VARIANCE:K_VARIANCE + 5], variance), step
         assert np.array_equal(k[K_MOVING:K_MOVING + 5], moving), step
     if climbing:
-        # each axle's common part and the speed signal's scale are not seen on a climb
-        assert k[K_DEVIATION + 4] == 0.0
+        # each axle's common part, the driven wheels and the speed signal are not seen
+        driven = {"front": (0, 1), "all": (0, 1, 2, 3)}[driven_axle]
+        assert all(k[K_DEVIATION + i] == 0.0 for i in (*driven, 4))
         assert np.all(k[K_VARIANCE:K_VARIANCE + 4] >= 0.25 * c[C_RADIUS_VAR])
-        # the 7 % wheel is 3.4 % off its axle's mean, within two prior sigma
-        assert k[K_DEVIATION + 3] == pytest.approx(0.034, abs=0.005)
+        if driven_axle == "front":
+            # the rear's 7 % wheel is 3.4 % off its axle's mean, within two prior sigma
+            assert k[K_DEVIATION + 3] == pytest.approx(0.034, abs=0.005)
     else:
         assert calibration_flags(c, k) == Status.WHEEL_RADIUS_MISMATCH
 

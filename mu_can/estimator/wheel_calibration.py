@@ -212,9 +212,12 @@ def learn_calibration(
     ``climbing``: a steady drive force beyond free rolling's, as up a grade. The driven
     axle's slip then hangs on the configured slip stiffness, a third off across tyres: on a
     6 % climb 0.5 % of drive slip known to 0.15 %, which the axles' factors would take up
-    and every later slip carry. Both wheels of an axle slip alike, so each wheel is taken
-    against its axle's mean only: the left/right split is learnt, the axles' common parts
-    (a quarter of the prior variance each) and the speed signal's scale are not.
+    and every later slip carry. The free axle's two wheels roll alike, so each is taken
+    against their mean only: their left/right split is learnt, the axles' common parts
+    (a quarter of the prior variance each) and the speed signal's scale are not. Nor is the
+    driven axle's split: an open differential drives both wheels with one torque, and on a
+    split-mu climb the slippery side's slip reads as a radius (a wheel's coverage fell to
+    28 % on those drives).
     """
     if climbing:
         front = 0.5 * (
@@ -228,7 +231,10 @@ def learn_calibration(
         if not (front > 0.0 and rear > 0.0):
             return
         common = 0.25 * c[C_RADIUS_VAR]
+        driven = int(c[C_DRIVEN_AXLE])
         for w in range(4):
+            if driven == 2 or (driven == 0) == (w < 2):
+                continue
             axle = front if w < 2 else rear
             _learn(c, k, w, c[C_RADIUS_VAR], _implied_speed(
                 c, p, centre, w, ax_mps2, yaw_rate_radps, vy_mps, vx_mps, mu, mu_std) / axle,

@@ -90,16 +90,20 @@ def learn(c: NDArray[np.float64], p: NDArray[np.float64], deviation: NDArray[np.
           vx_mps: float, mu: NDArray[np.float64],
           mu_std: NDArray[np.float64], climbing: bool = False) -> None:
     """One free-rolling step: ``deviation`` (factor - 1), ``variance`` and ``moving`` (the
-    innovation's running mean over 0.2 s) (5,) in place. ``climbing``: each wheel against
-    its axle's mean, the speed signal not at all, no factor's variance below a quarter of
-    the prior's (the axle's common part, unseen) unless it was already."""
+    innovation's running mean over 0.2 s) (5,) in place. ``climbing``: each free wheel
+    against its axle's mean, the driven wheels and the speed signal not at all, no factor's
+    variance below a quarter of the prior's (the axle's common part, unseen) unless it was
+    already."""
     speeds = [implied_speed(c, p, signals, w, ax_mps2, yaw_rate, vy_mps, vx_mps, mu, mu_std)
               for w in range(4)]
     if climbing:
         axles = [0.5 * (speeds[0] + speeds[1]), 0.5 * (speeds[2] + speeds[3])]
         if not (axles[0] > 0.0 and axles[1] > 0.0):
             return
-        ratios = [s / axles[w // 2] for w, s in enumerate(speeds)]
+        # the free axle only: one torque drives both driven wheels, whose slips may differ
+        driven = int(c[C_DRIVEN_AXLE])
+        ratios = [math.nan if driven == 2 or (driven == 0) == (w < 2) else s / axles[w // 2]
+                  for w, s in enumerate(speeds)]
         unseen = 0.25 * c[C_RADIUS_VAR]
     else:
         good = [w for w in range(4) if not mismatched(c, deviation, moving, w)] or [0, 1, 2, 3]
