@@ -7,7 +7,9 @@ wheels roll freely (unbraked and steady, straight or turning below 0.2 g: the co
 judges it), each wheel's speed over the reference — the mean of the four wheels' implied
 v_x, each with the slip the model expects of it taken off — measures its scale factor
 (reading over truth), and the
-speed signal's over the same reference measures its own. Each factor is a scalar Kalman
+speed signal's over the same reference measures its own. On a steady climb, where the driven
+axle's slip hangs on a stiffness known to a third, only the free axle's left/right split is
+learnt (:func:`learn_calibration`). Each factor is a scalar Kalman
 filter in the calibration array (slots ``K_*``): its prior is 1 with the configured std, a
 qualifying step's ratio has a variance that takes ``wheel_calibration_time_s`` of such
 running to bring the prior's std to a tenth, and a small process noise lets it follow a
