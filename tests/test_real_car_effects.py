@@ -117,6 +117,9 @@ EFFECTS: dict[str, tuple[tuple[str, ...], dict[str, object]]] = {
     "none": ((), {}),
     "grade_6%": (("--road", "grade=6%"), {}),
     "bank_3%": (("--road", "bank=3%"), {}),
+    # a production car's radii on a climb from the start, where |a_x| is beyond free rolling's
+    "grade_6%_radii_1%": (("--road", "grade=6%", "--sensor-effect",
+                           "wheel_radius=0.8%/-0.5%/0.3%/-1%"), {}),
     "speed_signal_2.5%_high": (("--sensor-effect", "speed_scale=1.025"),
                                {"speed_signal": True}),
     "speed_signal_8%_high": (("--sensor-effect", "speed_scale=1.08"), {"speed_signal": True}),
@@ -145,9 +148,6 @@ EFFECTS: dict[str, tuple[tuple[str, ...], dict[str, object]]] = {
 config's (or the plant's vehicle and tyre)."""
 
 XFAIL: dict[tuple[str, str], str] = {
-    ("grade_6%", "paper_dry"): (
-        "front mu+2std<0.6 at low use 1.5%, road 0.5%: a sustained climb's drive force read "
-        "through the generic longitudinal stiffness looks like low friction"),
 }
 """What today's estimator fails, as measured (seed 1): (effect, scenario) -> the share of the
 steps each level is dishonest in. ``none`` shows what the spec-sheet config does on the
