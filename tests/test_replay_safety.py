@@ -55,9 +55,16 @@ def leftovers(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if ".part" in p.name)
 
 
+def _default_sigint() -> None:
+    """A shell's background job inherits SIGINT ignored, and Python then keeps it so."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def mu_can_process(*args: str, **kwargs: object) -> subprocess.Popen[str]:
+    """``mu-can ARGS`` as a process of its own, with SIGINT as at a terminal."""
     return subprocess.Popen([sys.executable, "-m", "mu_can", *args], cwd=REPOSITORY,
-                            text=True, **kwargs)  # type: ignore[call-overload]
+                            text=True, preexec_fn=_default_sigint,
+                            **kwargs)  # type: ignore[call-overload]
 
 
 # --- outputs that are inputs -------------------------------------------------------------
@@ -353,12 +360,15 @@ def test_an_interrupted_simulate_leaves_log_and_truth_as_they_were(tmp_path, cap
             os.kill(os.getpid(), signal.SIGINT)
 
     timer = threading.Timer(0.5, interrupt)  # the 300 s drive takes seconds to simulate
+    # SIGINT as at a terminal, also where the test run inherited it ignored
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer.start()
     try:
         code = main(["simulate", "--scenario", "cruise", "--duration", "300", "--out", str(out)])
     finally:
         running.clear()
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert code == 130
     assert capsys.readouterr().err.strip().splitlines()[-1].startswith("interrupted while ")
     assert out.read_bytes() == b"an earlier log\n" and truth.read_bytes() == b"its truth\n"
