@@ -315,7 +315,10 @@ class SignalDecoder:
             return False
         table = frame.table
         if table is not None:
-            if self._store_fields(frame.payload, *table, self._values, self._t_ns, t_ns):
+            # unpacked first: a call with *table costs a third more than the call itself
+            layout, scaling, slots = table
+            if self._store_fields(frame.payload, layout, scaling, slots, self._values,
+                                  self._t_ns, t_ns):
                 counts[_OUT_OF_RANGE] += 1
                 return False
             counts[_USED] += 1

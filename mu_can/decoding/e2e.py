@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
-from functools import partial
 
 import e2e
 
@@ -174,12 +173,24 @@ def signal_bits(signal: SignalLayout) -> frozenset[int]:
 def crc_check(config: E2EConfig) -> CrcCheck:
     """Return a function telling whether a frame's CRC matches (whole frame protected).
 
-    The library needs a writable buffer, so callers pass a preallocated bytearray.
+    The library needs a writable buffer, so callers pass a preallocated bytearray. The data
+    ID goes in by position: the library parses a keyword argument in twice the time of its
+    CRC, and replay checks every configured frame of a log.
     """
     if config.profile is E2EProfile.P01:
-        return partial(e2e.p01.e2e_p01_check, data_id=config.data_id)
+        p01_check, data_id = e2e.p01.e2e_p01_check, config.data_id
+
+        def check_p01(data: bytearray) -> bool:
+            return p01_check(data, data_id)
+
+        return check_p01
     if config.profile is E2EProfile.P02:
-        return partial(e2e.p02.e2e_p02_check, data_id_list=config.data_id_list)
+        p02_check, data_id_list = e2e.p02.e2e_p02_check, config.data_id_list
+
+        def check_p02(data: bytearray) -> bool:
+            return p02_check(data, data_id_list)
+
+        return check_p02
     raise E2EConfigError("an unprotected message has no CRC")
 
 
