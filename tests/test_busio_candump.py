@@ -237,6 +237,8 @@ def test_batch_and_line_paths_agree_on_a_dirty_log(n_wanted: int) -> None:
 @pytest.mark.parametrize("odd_line", [
     "(1.5) can0 1a0#0102\n",  # a wanted ID in lower case
     "(1.5) 1A0#x 1A0#0102\n",  # a channel word that the search finds too
+    "(1.5) can0 20000080#0000000000000000\n",  # an error frame, found in the same search
+    "(1700000003.719100) 20000 1A0#0102\n",  # a channel the error-frame search finds
 ])
 def test_the_sparse_search_agrees_with_the_line_path(odd_line: str) -> None:
     lines = [format_candump_line(f) for f in random_frames(random.Random(5), 3000)]

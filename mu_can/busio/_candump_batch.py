@@ -146,12 +146,16 @@ def sparse_search(wanted: frozenset[FrameKey]) -> re.Pattern[str]:
     in either case.
 
     One regular expression for all IDs scans the text once, where a ``str.find`` per ID and
-    case scans it once each: five to six times slower, for 3 IDs as for 16.
+    case scans it once each: five to six times slower, for 3 IDs as for 16. It also finds
+    :data:`_ERROR_FRAME_ID`, which a chunk must not hold, in the same scan: a quarter less
+    time than the two scans. No match of one hides one of the other: both open with a space
+    and hold none after it, and an ID text is followed by ``#`` where ``20000`` has a digit
+    (no CAN ID's text opens with ``20000`` and has more than three digits).
     """
     texts = sorted({f"{can_id:08X}" if extended else f"{can_id:03X}"
                     for can_id, extended in wanted})
     alternatives = ("".join(f"[{c}{c.lower()}]" if c.isalpha() else c for c in t) for t in texts)
-    return re.compile(f" (?:{'|'.join(alternatives)})#")
+    return re.compile(f" (?:{'|'.join(alternatives)})#|{_ERROR_FRAME_ID}")
 
 
 def decode_sparse_chunk(
@@ -174,17 +178,20 @@ def decode_sparse_chunk(
         return None
     if "\0" in text:
         return None  # a NUL-bearing line is malformed, whatever its ID
-    if _ERROR_FRAME_ID in text:
-        return None
-    # A line found twice has a '#' outside its data word, which decode_clean_chunk rejects.
-    starts = [text.rfind("\n", 0, match.start()) + 1 for match in search.finditer(text)]
-    if not starts:
+    found = [match.start() for match in search.finditer(text)]
+    if not found:
         return CleanChunk(iter(()), n_lines)
-    wanted_text = "".join(text[start : text.index("\n", start) + 1] for start in starts)
-    result = decode_clean_chunk(wanted_text, len(starts), ids, resolve, careful=True)
+    rfind, index = text.rfind, text.index
+    # A line found twice has a '#' outside its data word, which decode_clean_chunk rejects.
+    lines = []
+    for at in found:
+        if text.startswith(_ERROR_FRAME_ID, at):
+            return None
+        lines.append(text[rfind("\n", 0, at) + 1 : index("\n", at) + 1])
+    result = decode_clean_chunk("".join(lines), len(lines), ids, resolve, careful=True)
     if not isinstance(result, CleanChunk) or result.n_unused:
         return None
-    return CleanChunk(result.frames, n_lines - len(starts))
+    return CleanChunk(result.frames, n_lines - len(lines))
 
 
 # How the ID field of an error frame opens: CAN_ERR_FLAG 0x20000000 and an error class < 0x1000.
