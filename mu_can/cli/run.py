@@ -16,6 +16,8 @@ from mu_can.daemon.signals import StopDuringStartUp, handle_signals
 from mu_can.errors import ConfigError, Problem
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from mu_can.config import Config
 
 _log = logging.getLogger("mu_can.run")
@@ -104,7 +106,7 @@ def _run_daemon(path: Path, stop: threading.Event, running: threading.Event,
         with compile_notice(notifier.notify) as compiling:
             config = load_config(path)
             if compiling:
-                compile_kernels([config], simulator=False)
+                _compile_beside_the_signals(lambda: compile_kernels([config], simulator=False))
         daemon = Daemon(config, stop, notifier=notifier, running=running,
                         reload_requested=reload_requested)
         setup_realtime()
@@ -119,6 +121,35 @@ def _run_daemon(path: Path, stop: threading.Event, running: threading.Event,
     finally:
         notifier.close()
     return 0
+
+
+def _compile_beside_the_signals(compile_all: Callable[[], None]) -> None:
+    """Run ``compile_all`` on a thread of its own while the main thread waits for it.
+
+    A signal's handler runs on the main thread, between two of its bytecodes, and numba's
+    compiler spends tens of seconds in single calls into LLVM: compiled on the main thread, a
+    stop would wait for them. A stop during the compile ends the process at once (exit 0, as
+    any stop during start-up), without waiting for the compiling thread.
+    """
+    failure: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            compile_all()
+        except BaseException as error:  # handed to the main thread, raised there
+            failure.append(error)
+
+    worker = threading.Thread(target=work, name="mu-can-compile", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.1)
+    except StopDuringStartUp:
+        _log.info("stopped during start-up")
+        logging.shutdown()
+        os._exit(0)
+    if failure:
+        raise failure[0]
 
 
 class BusOpenError(OSError):
