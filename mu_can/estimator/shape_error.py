@@ -44,6 +44,20 @@ two sigma, and nearly all of it at 30 % (48-51 % low)."""
 
 
 @numba.njit(cache=True, nogil=True)
+def _shape_deficit(
+    share: float, x: NDArray[np.float64], covariance: NDArray[np.float64],
+    reference: NDArray[np.float64],
+) -> float:
+    """max_w((share max(mu_w, ref_w))^2 - P_ww): what every wheel's variance must gain in
+    common for each to reach the floor (not positive where each does)."""
+    deficit = 0.0
+    for w in range(4):
+        floor_std = share * max(x[w], reference[w])
+        deficit = max(deficit, floor_std * floor_std - covariance[w, w])
+    return deficit
+
+
+@numba.njit(cache=True, nogil=True)
 def hold_shape_floor(
     c: NDArray[np.float64], x: NDArray[np.float64], covariance: NDArray[np.float64],
     reference: NDArray[np.float64],
@@ -53,10 +67,7 @@ def hold_shape_floor(
     share = c[C_SHAPE_ERROR_SHARE]
     if share == 0.0:
         return False
-    deficit = 0.0
-    for w in range(4):
-        floor_std = share * max(x[w], reference[w])
-        deficit = max(deficit, floor_std * floor_std - covariance[w, w])
+    deficit = _shape_deficit(share, x, covariance, reference)
     if deficit <= 0.0:
         return False
     for i in range(4):
@@ -77,10 +88,7 @@ def report_shape_bias(
     share = MID_RANGE_RATIO * c[C_SHAPE_ERROR_SHARE]
     if share == 0.0:
         return
-    deficit = 0.0
-    for w in range(4):
-        floor_std = share * max(x[w], reference[w])
-        deficit = max(deficit, floor_std * floor_std - covariance[w, w])
+    deficit = _shape_deficit(share, x, covariance, reference)
     if deficit <= 0.0:
         return
     for w in range(4):

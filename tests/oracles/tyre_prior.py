@@ -57,11 +57,16 @@ def learn(
     return np.clip(theta, -bound, bound), p_theta
 
 
+def _shape_deficit(share: float, x: Array, covariance: Array, reference: Array) -> float:
+    """d = max_w((share max(mu_w, ref_w))^2 - P_ww, 0)."""
+    return max(0.0, float(np.max((share * np.maximum(x[:4], reference)) ** 2
+                                 - np.diagonal(covariance)[:4])))
+
+
 def shape_floor(share: float, x: Array, covariance: Array, reference: Array) -> Array:
     """P_mu + d 1 1^T with d = max_w((share max(mu_w, ref_w))^2 - P_ww, 0)."""
     covariance = covariance.copy()
-    deficit = max(0.0, np.max((share * np.maximum(x[:4], reference)) ** 2
-                              - np.diagonal(covariance)[:4]))
+    deficit = _shape_deficit(share, x, covariance, reference)
     covariance[:4, :4] += deficit
     return covariance
 
@@ -70,8 +75,7 @@ def reported_shape_bias(share: float, x: Array, covariance: Array, reference: Ar
                         std: Array) -> Array:
     """The reported std (4,), each variance raised by
     d = max_w((share max(mu_w, ref_w))^2 - P_ww, 0) where d > 0."""
-    deficit = max(0.0, np.max((share * np.maximum(x[:4], reference)) ** 2
-                              - np.diagonal(covariance)[:4]))
+    deficit = _shape_deficit(share, x, covariance, reference)
     if deficit == 0.0:
         return std.copy()
     return np.sqrt(np.diagonal(covariance)[:4] + deficit)
