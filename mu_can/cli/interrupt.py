@@ -14,6 +14,11 @@ from types import FrameType
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
+# The stop signal received inside the current block. Python runs a signal handler wherever the
+# main thread happens to be, and where that is a gc or weakref callback or a ``__del__``, the
+# exception it raises is printed and dropped; :func:`raise_if_interrupted` raises it again.
+_pending: list[int] = []
+
 
 class Interrupted(BaseException):
     """SIGINT or SIGTERM arrived; unwinds the command so that its outputs are discarded.
@@ -54,7 +59,8 @@ class Interrupted(BaseException):
 def interruptible() -> Iterator[None]:
     """Within the block, the first SIGINT or SIGTERM raises :class:`Interrupted`.
 
-    Later signals are ignored while the first unwinds, so that removing the temporary files
+    Call :func:`raise_if_interrupted` before putting outputs in place: the first raise can be
+    lost. Later signals are ignored while the first unwinds, so that removing the temporary files
     cannot itself be cut short. A signal the process inherited as ignored (``nohup``, a
     background job) stays ignored. The previous handlers are restored on exit. Off the main
     thread, where Python allows no handlers, the block runs without them.
@@ -68,6 +74,7 @@ def interruptible() -> Iterator[None]:
         nonlocal raised
         if not raised:
             raised = True
+            _pending.append(signum)
             raise Interrupted(signum)
 
     previous = {}
@@ -79,3 +86,16 @@ def interruptible() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+        _pending.clear()
+
+
+def raise_if_interrupted() -> None:
+    """Raise :class:`Interrupted` again for a stop whose first raise was lost.
+
+    Raises
+    ------
+    Interrupted
+        If a stop signal arrived in the current :func:`interruptible` block.
+    """
+    if _pending:
+        raise Interrupted(_pending[0])

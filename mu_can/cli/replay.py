@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO, cast
 
-from mu_can.cli.interrupt import Interrupted, interruptible
+from mu_can.cli.interrupt import Interrupted, interruptible, raise_if_interrupted
 from mu_can.errors import UsageError
 
 if TYPE_CHECKING:
@@ -86,8 +86,10 @@ def run(args: argparse.Namespace) -> int:
             for path in args.logs:
                 frames, log = open_log(path, wanted_ids=pipeline.decoder.frame_keys)
                 replayer.feed(_with_progress(frames, path), log)
+                raise_if_interrupted()
             summary = replayer.finish()
             table_stream.flush()
+            raise_if_interrupted()
         except Interrupted as stop:
             steps = 0 if replayer is None else replayer.pipeline.steps
             stop.progress = f"after {steps} steps"

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mu_can.cli.interrupt import Interrupted, interruptible
+from mu_can.cli.interrupt import Interrupted, interruptible, raise_if_interrupted
 from mu_can.cli.scenario_options import (
     add_scenario_options,
     bench_model,
@@ -84,6 +84,7 @@ def _run(args: argparse.Namespace) -> int:
                               profile=sensor_profile(args))
     except ValueError as error:
         raise UsageError(str(error)) from None
+    raise_if_interrupted()
     if args.out is not None:
         _write_outputs(args.out, simulation)
     if bus_spec is not None:
@@ -114,6 +115,7 @@ def _write_outputs(out: Path, simulation: Simulation) -> None:
             with naming_errors(out):
                 count = write_log(log_file, simulation.frames)
             rows = write_truth(truth_stream, simulation.drive, simulation.settings.start_ns)
+            raise_if_interrupted()
             outputs.commit()
     except Interrupted as stop:
         stop.progress = f"while writing {out} ({out} and {truth} left as they were)"
