@@ -36,6 +36,7 @@ from mu_can.busio._candump_lines import (
     LineClassifier,
     frames_by_line,
 )
+from mu_can.busio._candump_scan import CompiledSparseScan
 from mu_can.busio.errors import LogFormatError
 from mu_can.busio.frames import (
     MAX_CLASSIC_LEN,
@@ -129,16 +130,21 @@ def _open_text(path: str | os.PathLike[str]) -> TextIO:
 
 
 def _frame_runs(
-    source: Source, path_name: str, classifier: LineClassifier
+    source: Source, path_name: str, classifier: LineClassifier, compiled: bool = True
 ) -> Iterator[Iterator[Frame]]:
     """Yield one frame iterator per chunk of ``source``; I/O failures become LogFormatError.
 
     Flattened with ``itertools.chain``, the frames of clean chunks then reach the consumer
-    without passing through any Python-level generator.
+    without passing through any Python-level generator. Where few IDs are wanted, each chunk
+    first goes to the compiled scan (unless ``compiled`` is false), and to the Python path
+    where the scan cannot tell; the frames and counts are the same either way.
     """
     summary = classifier.summary
     wanted = classifier.wanted
-    search = sparse_search(wanted) if wanted and len(wanted) <= _MAX_SPARSE_IDS else None
+    search = scan = None
+    if wanted and len(wanted) <= _MAX_SPARSE_IDS:
+        search = sparse_search(wanted)
+        scan = CompiledSparseScan(wanted) if compiled else None
     try:
         stream = _open_text(source) if isinstance(source, str | os.PathLike) else source
     except OSError as exc:
@@ -165,8 +171,17 @@ def _frame_runs(
                 continue
             text = carry + block[:end] if carry else block[:end]
             carry = block[end:]
-            n_lines = text.count("\n")
-            yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], search)
+            scanned = None if scan is None else scan.decode(text, classifier.ids,
+                                                            classifier.resolve_id)
+            if scanned is not None:
+                chunk, n_lines = scanned
+                summary.records += n_lines
+                summary.frames += n_lines - chunk.n_unused
+                summary.add_bulk(UNUSED, chunk.n_unused)
+                yield chunk.frames
+            else:
+                n_lines = text.count("\n")
+                yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], search)
             lineno += n_lines
         if overlong:
             summary.note(MALFORMED, lineno)
