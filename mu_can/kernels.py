@@ -91,6 +91,12 @@ ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
         "int64", (("uint8", 1), ("uint64", 2), _F2, _I1, _F1, _I1, "int64"),
     ),
     "mu_can.decoding.decoder._fresh_inputs": ("int64", ("int64", _F1, _I1, _I1, _B1, _F1)),
+    # replay's decoding of a run of frames, with the inputs of the steps due between them
+    "mu_can.decoding.frame_runs.decode_frames": (
+        "int64", ("int64", _I1, _I1, ("uint8", 1), _I1, _I1, ("int64", 2), ("uint8", 2),
+                  ("int64", 2), ("uint64", 2), _F2, _I1, _F1, _I1, _I1, _I1, _I1, _I1, _F2,
+                  _I1, _I1),
+    ),
     # the candump reader's scan of a chunk's bytes for the lines of the wanted IDs
     "mu_can.decoding.candump_kernel.scan_sparse_chunk": (
         "int64", (("uint8", 1, True), ("int64", 2), ("bool", 2), ("int64", 2), ("uint8", 1),

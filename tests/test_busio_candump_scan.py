@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import random
-from itertools import chain
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -13,7 +12,7 @@ from mu_can.busio import Frame, format_candump_line, read_candump
 from mu_can.busio._candump_batch import decode_sparse_chunk, sparse_search
 from mu_can.busio._candump_lines import LineClassifier
 from mu_can.busio._candump_scan import CompiledSparseScan
-from mu_can.busio.candump import _frame_runs
+from mu_can.busio.candump import FrameStream, _frame_runs
 from mu_can.busio.summary import LogSummary
 
 WANTED = frozenset({(0x1A0, False), (0x0C4, False), (0x130, False), (0x18DAF1AB, True)})
@@ -80,8 +79,8 @@ def compiled_sparse(text: str) -> tuple[list[Frame], int, dict[str, object], int
     scanned = CompiledSparseScan(WANTED).decode(text, classifier.ids, classifier.resolve_id)
     if scanned is None:
         return None
-    chunk, n_lines = scanned
-    return list(chunk.frames), chunk.n_unused, dict(classifier.ids), n_lines
+    batch, n_lines = scanned
+    return list(batch.frames()), n_lines - len(batch.t_ns), dict(classifier.ids), n_lines
 
 
 def read_both(text: str) -> tuple[tuple[list[Frame], LogSummary], tuple[list[Frame], LogSummary]]:
@@ -91,7 +90,7 @@ def read_both(text: str) -> tuple[tuple[list[Frame], LogSummary], tuple[list[Fra
         summary = LogSummary("<stream>")
         runs = _frame_runs(io.StringIO(text), "<stream>", LineClassifier(summary, WANTED),
                            compiled)
-        results.append((list(chain.from_iterable(runs)), summary))
+        results.append((list(FrameStream(runs)), summary))
     return results[0], results[1]
 
 

@@ -10,13 +10,11 @@ so that both give the same frames and counts.
 from __future__ import annotations
 
 from collections.abc import Callable
-from itertools import repeat
 
 import numpy as np
 
-from mu_can.busio._candump_batch import CleanChunk
 from mu_can.busio._candump_lines import IdCache
-from mu_can.busio.frames import Frame, FrameKey
+from mu_can.busio.frames import FrameBatch, FrameKey
 from mu_can.decoding.candump_kernel import (
     CASE,
     CHANNEL_START,
@@ -48,6 +46,10 @@ class CompiledSparseScan:
 
     def __init__(self, wanted: frozenset[FrameKey]) -> None:
         keys = sorted(wanted)
+        self._keys = tuple(keys)
+        self._empty = FrameBatch(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                                 self._keys, np.zeros(0, dtype=np.uint8),
+                                 np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), "")
         self._wanted = np.array(keys, dtype=np.int64).reshape(len(keys), 2)
         self._ids = self._wanted[:, 0].copy()
         self._extended = self._wanted[:, 1].astype(bool)
@@ -60,9 +62,10 @@ class CompiledSparseScan:
 
     def decode(
         self, text: str, ids: IdCache, resolve: Callable[[str], object]
-    ) -> tuple[CleanChunk, int] | None:
+    ) -> tuple[FrameBatch, int] | None:
         """The frames of the whole lines ``text`` as ``decode_sparse_chunk`` gives them, and
-        the number of lines; None where the kernel cannot tell.
+        the number of lines; None where the kernel cannot tell. The lines not found are
+        unused.
 
         ``ids`` gets the texts of the IDs found, through ``resolve``, as the Python path
         fills it.
@@ -83,23 +86,22 @@ class CompiledSparseScan:
             return None
         n_lines = int(info[N_LINES])
         if n == 0:
-            return CleanChunk(iter(()), n_lines), n_lines
+            return self._empty, n_lines
         found = self._rows[:n]
         keys = found[:, KEY]
         if info[NEW_CASE]:
             self._cache_id_texts(keys, found[:, CASE], ids, resolve)
-        blob = self._blob[: found[-1, DATA_STOP]].tobytes()
-        payloads = map(blob.__getitem__, map(slice, found[:, DATA_START].tolist(),
-                                             found[:, DATA_STOP].tolist()))
         if info[SAME_CHANNEL]:
-            channels = repeat(raw[found[0, CHANNEL_START] : found[0, CHANNEL_STOP]].decode())
+            channels: str | list[str] = raw[found[0, CHANNEL_START] : found[0, CHANNEL_STOP]
+                                            ].decode()
         else:
-            channels = map(bytes.decode, map(raw.__getitem__, map(
-                slice, found[:, CHANNEL_START].tolist(), found[:, CHANNEL_STOP].tolist())))
-        no = repeat(False)
-        rows = zip(found[:, T_NS].tolist(), self._ids[keys].tolist(),
-                   self._extended[keys].tolist(), payloads, no, no, no, channels, strict=False)
-        return CleanChunk(map(tuple.__new__, repeat(Frame), rows), n_lines - n), n_lines
+            channels = list(map(bytes.decode, map(raw.__getitem__, map(
+                slice, found[:, CHANNEL_START].tolist(), found[:, CHANNEL_STOP].tolist()))))
+        # copies: the buffers are the next chunk's
+        batch = FrameBatch(found[:, T_NS].copy(), keys.copy(), self._keys,
+                           self._blob[: found[-1, DATA_STOP]].copy(), found[:, DATA_START].copy(),
+                           found[:, DATA_STOP].copy(), channels)
+        return batch, n_lines
 
     def _cache_id_texts(
         self, keys: np.ndarray, cases: np.ndarray, ids: IdCache,

@@ -43,6 +43,7 @@ from mu_can.busio.frames import (
     MAX_EXTENDED_ID,
     MAX_STANDARD_ID,
     Frame,
+    FrameBatch,
     FrameKey,
     check_frame_keys,
 )
@@ -131,13 +132,12 @@ def _open_text(path: str | os.PathLike[str]) -> TextIO:
 
 def _frame_runs(
     source: Source, path_name: str, classifier: LineClassifier, compiled: bool = True
-) -> Iterator[Iterator[Frame]]:
-    """Yield one frame iterator per chunk of ``source``; I/O failures become LogFormatError.
+) -> Iterator[FrameBatch | Iterator[Frame]]:
+    """Yield the frames of each chunk of ``source``; I/O failures become LogFormatError.
 
-    Flattened with ``itertools.chain``, the frames of clean chunks then reach the consumer
-    without passing through any Python-level generator. Where few IDs are wanted, each chunk
-    first goes to the compiled scan (unless ``compiled`` is false), and to the Python path
-    where the scan cannot tell; the frames and counts are the same either way.
+    Where few IDs are wanted, each chunk first goes to the compiled scan (unless
+    ``compiled`` is false), whose frames come as a batch, and to the Python path where the
+    scan cannot tell; the frames and counts are the same either way.
     """
     summary = classifier.summary
     wanted = classifier.wanted
@@ -174,11 +174,12 @@ def _frame_runs(
             scanned = None if scan is None else scan.decode(text, classifier.ids,
                                                             classifier.resolve_id)
             if scanned is not None:
-                chunk, n_lines = scanned
+                batch, n_lines = scanned
+                n_frames = batch.t_ns.shape[0]
                 summary.records += n_lines
-                summary.frames += n_lines - chunk.n_unused
-                summary.add_bulk(UNUSED, chunk.n_unused)
-                yield chunk.frames
+                summary.frames += n_frames
+                summary.add_bulk(UNUSED, n_lines - n_frames)
+                yield batch
             else:
                 n_lines = text.count("\n")
                 yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], search)
@@ -250,7 +251,36 @@ def read_candump(
     path_name = _source_name(source)
     summary = LogSummary(source=path_name)
     classifier = LineClassifier(summary, wanted)
-    return chain.from_iterable(_frame_runs(source, path_name, classifier)), summary
+    return FrameStream(_frame_runs(source, path_name, classifier)), summary
+
+
+class FrameStream(Iterator[Frame]):
+    """The frames of a candump log, or the same as the chunks the reader decoded them in.
+
+    Iterated, it yields ``Frame`` tuples; :meth:`chunks` instead gives each chunk's frames
+    as a :class:`~mu_can.busio.frames.FrameBatch` where the compiled scan found them, else
+    as an iterator of frames, for a consumer that takes arrays. Use one or the other.
+    """
+
+    def __init__(self, chunks: Iterator[FrameBatch | Iterator[Frame]]) -> None:
+        self._chunks = chunks
+        self._frames = chain.from_iterable(map(_chunk_frames, chunks))
+
+    def __iter__(self) -> Iterator[Frame]:
+        # The chain itself: the frames of clean chunks reach the consumer without passing
+        # through any Python-level call.
+        return self._frames
+
+    def __next__(self) -> Frame:
+        return next(self._frames)
+
+    def chunks(self) -> Iterator[FrameBatch | Iterator[Frame]]:
+        """The frames chunk by chunk, as the reader decoded them."""
+        return self._chunks
+
+
+def _chunk_frames(chunk: FrameBatch | Iterator[Frame]) -> Iterator[Frame]:
+    return chunk.frames() if isinstance(chunk, FrameBatch) else chunk
 
 
 def _source_name(source: Source) -> str:

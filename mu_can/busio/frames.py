@@ -6,8 +6,12 @@ timestamps are integer nanoseconds, like every time below the daemon.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from itertools import repeat
 from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
 
 MAX_STANDARD_ID = 0x7FF
 MAX_EXTENDED_ID = 0x1FFFFFFF
@@ -45,6 +49,49 @@ class Frame(NamedTuple):
     is_remote: bool
     is_error: bool
     channel: str
+
+
+class FrameBatch(NamedTuple):
+    """Classic data frames of a log held column-wise, in file order: what the candump reader's
+    compiled scan found in a chunk, for a consumer that takes them as arrays.
+
+    Attributes
+    ----------
+    t_ns
+        (n,) each frame's receive time [ns].
+    key
+        (n,) each frame's row in ``keys``.
+    keys
+        The frame keys the rows of ``key`` name.
+    data
+        The payloads, one after the other; frame ``i``'s is ``data[data_start[i]:data_stop[i]]``.
+    data_start, data_stop
+        (n,) each frame's span in ``data``.
+    channels
+        The interface name of every frame, or of each frame.
+    """
+
+    t_ns: NDArray[np.int64]
+    key: NDArray[np.int64]
+    keys: tuple[FrameKey, ...]
+    data: NDArray[np.uint8]
+    data_start: NDArray[np.int64]
+    data_stop: NDArray[np.int64]
+    channels: str | list[str]
+
+    def frames(self) -> Iterator[Frame]:
+        """The batch's frames as ``Frame`` tuples."""
+        ids = np.array([can_id for can_id, _ in self.keys], dtype=np.int64)[self.key]
+        extended = np.array([ext for _, ext in self.keys], dtype=bool)[self.key]
+        blob = self.data.tobytes()
+        payloads = map(blob.__getitem__, map(slice, self.data_start.tolist(),
+                                             self.data_stop.tolist()))
+        channels = repeat(self.channels) if isinstance(self.channels, str) else self.channels
+        no = repeat(False)
+        rows = zip(self.t_ns.tolist(), ids.tolist(), extended.tolist(), payloads, no, no, no,
+                   channels, strict=False)
+        # Built without NamedTuple.__new__, a Python-level call: twice as slow.
+        return map(tuple.__new__, repeat(Frame), rows)
 
 
 def check_frame_keys(wanted_ids: Iterable[FrameKey]) -> frozenset[FrameKey]:

@@ -41,6 +41,7 @@ from mu_can.decoding.bindings import SignalBinding
 from mu_can.decoding.compiled_fields import field_table, store_fields
 from mu_can.decoding.errors import BindingError, E2EConfigError, UnitError
 from mu_can.decoding.extraction import bit_field, extract, frame_fields
+from mu_can.decoding.frame_runs import RunMessage, RunTables, decode_frames
 from mu_can.decoding.layout import Layout, MessageLayout, SignalLayout
 from mu_can.estimator.signals import N_SIGNALS, REQUIRED_SIGNALS, Signal
 
@@ -98,7 +99,7 @@ class _Frame:
     """Everything the per-frame path needs for one configured message, precomputed."""
 
     __slots__ = ("decode", "fields", "values", "length", "items", "ranges", "slots", "crc",
-                 "scratch", "counter", "table", "payload")
+                 "scratch", "counter", "table", "payload", "run_message")
 
     def __init__(
         self,
@@ -129,6 +130,11 @@ class _Frame:
             if protected and settings.check_counter
             else None
         )
+        # the message as a run of frames decodes it in one compiled call (None: per frame)
+        self.run_message = None if self.table is None else RunMessage(
+            (message.frame_id, message.is_extended_frame), message.length, protection,
+            settings.check_crc, self.counter, settings.max_delta_counter, resync_ns,
+            *self.table)
 
 
 class SignalDecoder:
@@ -268,6 +274,9 @@ class SignalDecoder:
         # bound once, unchecked: the buffers are these, of the types the kernels were built for
         self._store_fields = store_fields.unchecked
         self._fresh_inputs = _fresh_inputs.unchecked
+        self._decode_frames = decode_frames.unchecked
+        self._runs: RunTables | None = None
+        self._run_counts = np.zeros(len(COUNT_NAMES), dtype=np.int64)
         # Load the compiled path now, with no fields to store: numba loads a kernel at its
         # first call, which must not be a frame inside some loop period.
         for frame in (*self._standard.values(), *self._extended.values()):
@@ -341,6 +350,47 @@ class SignalDecoder:
             stamps[slot] = t_ns
         counts[_USED] += 1
         return True
+
+    def run_tables(self) -> RunTables | None:
+        """The configured messages as :meth:`decode_run` decodes them, or None where one
+        takes the per-frame path's general decode (CAN FD, 64-bit or IEEE float fields)."""
+        if self._runs is None:
+            messages = [frame.run_message
+                        for frame in (*self._standard.values(), *self._extended.values())]
+            if not messages or None in messages:
+                return None
+            self._runs = RunTables([m for m in messages if m is not None])
+        return self._runs
+
+    def decode_run(
+        self, first: int, t_ns: NDArray[np.int64], message: NDArray[np.int64],
+        data: NDArray[np.uint8], data_start: NDArray[np.int64], data_stop: NDArray[np.int64],
+        clock: NDArray[np.int64], queue_t_ns: NDArray[np.int64],
+        queue_signals: NDArray[np.float64], queue_integrity: NDArray[np.int64],
+        queue_counter: NDArray[np.int64],
+    ) -> int:
+        """:meth:`decode` of frames ``first`` on, in one compiled call, each after queueing
+        the steps due before it (:func:`~mu_can.decoding.frame_runs.decode_frames`, whose
+        parameters these are); stops where the caller must act (``clock``).
+
+        ``message`` holds each frame's row in :meth:`run_tables` (-1: not configured). The
+        values, counts and counter references are this decoder's, as :meth:`decode` leaves
+        and finds them.
+        """
+        runs = self.run_tables()
+        if runs is None:
+            raise ValueError("a message of this decoder has no field table to decode runs by")
+        counts = self._run_counts
+        counts[:] = self._counts
+        runs.load_counters()
+        go_on = int(self._decode_frames(
+            first, t_ns, message, data, data_start, data_stop, runs.messages,
+            runs.data_id_lists, runs.counters, runs.layout, runs.scaling, runs.slots,
+            self._values, self._t_ns, self._timeout_ns, counts, clock, queue_t_ns,
+            queue_signals, queue_integrity, queue_counter))
+        self._counts[:] = counts.tolist()
+        runs.store_counters()
+        return go_on
 
     def inputs_at(self, t_ns: int, out: NDArray[np.float64]) -> int:
         """Write the estimator input vector at ``t_ns`` into ``out``; return the stale mask.

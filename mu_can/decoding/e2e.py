@@ -239,6 +239,16 @@ class CounterMonitor:
         """Forget the reference: the next frame re-syncs."""
         self._last = -1
 
+    @property
+    def reference(self) -> tuple[int, int]:
+        """The last counter accepted (-1: none, the next frame re-syncs) and the time of the
+        last frame checked [ns]: what a compiled check of a run of frames carries on from."""
+        return self._last, self._last_t_ns
+
+    @reference.setter
+    def reference(self, value: tuple[int, int]) -> None:
+        self._last, self._last_t_ns = value
+
     def accept(self, counter: int, t_ns: int) -> bool:
         """Tell whether a frame with ``counter`` received at ``t_ns`` [ns] is in sequence."""
         if counter >= self._modulus:

@@ -16,8 +16,20 @@ from typing import Protocol, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from mu_can.busio.frames import Frame
+from mu_can.busio.candump import FrameStream
+from mu_can.busio.frames import Frame, FrameBatch
 from mu_can.busio.summary import LogSummary
+from mu_can.decoding.frame_runs import (
+    CLOCK_SIZE,
+    DONE,
+    NEXT_STEP,
+    PERIOD,
+    QUEUE_FULL,
+    QUEUED,
+    RESYNC_GAP,
+    STARTED,
+    STOPPED,
+)
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.step_runs import ROW_SIZE
 from mu_can.loop.estimate_table import EstimateTableWriter, format_time_s
@@ -126,31 +138,82 @@ class Replayer:
             if pace is None and frame_sink is None and (table is None or _writes_rows(table))
             else None
         )
+        # Queued steps also let the candump reader's batches decode in compiled calls.
+        self._runs = None if self._queue is None else pipeline.decoder.run_tables()
+        self._clock = np.zeros(CLOCK_SIZE, dtype=np.int64)
+        self._clock[PERIOD] = self._period_ns
+        self._clock[RESYNC_GAP] = RESYNC_GAP_NS
 
     def feed(self, frames: Iterable[Frame], log: LogSummary | None = None) -> None:
         """Replay ``frames`` (one log, or the next part of a log split across files)."""
         if log is not None:
             self.summary.logs.append(log)
+        read = 0
+        if isinstance(frames, FrameStream) and self._runs is not None:
+            # the candump reader's batches in compiled calls, its other chunks frame by frame
+            for chunk in frames.chunks():
+                if isinstance(chunk, FrameBatch):
+                    read = self._feed_batch(chunk, read, log)
+                else:
+                    read = self._feed_frames(chunk, read, log)
+        else:
+            read = self._feed_frames(frames, read, log)
+        self.summary.frames_read += read
+
+    def _feed_frames(self, frames: Iterable[Frame], read: int, log: LogSummary | None) -> int:
+        """Replay ``frames`` one by one, after ``read`` frames of the log; return the count
+        read then."""
         receive = self.pipeline.decoder.decode  # Pipeline.receive, one call layer less
         period = self._period_ns
         next_step = self._next_step_ns
         step = self._step if self._queue is None else self._queue.add
-        read = 0
         # unpacked in the loop's header: cheaper than four attribute reads a frame
         for t_ns, arbitration_id, is_extended_id, data, _, _, _, _ in frames:
             read += 1
             if next_step is None:
                 next_step = t_ns
             elif t_ns < next_step - period or t_ns - next_step > RESYNC_GAP_NS:
+                self._next_step_ns = next_step
                 self._jump(t_ns, read, log)
-                self._jumped_ns += t_ns - next_step
                 next_step = t_ns
             while next_step < t_ns:
                 step(next_step)
                 next_step += period
             receive(t_ns, arbitration_id, is_extended_id, data)
         self._next_step_ns = next_step
-        self.summary.frames_read += read
+        return read
+
+    def _feed_batch(self, batch: FrameBatch, read: int, log: LogSummary | None) -> int:
+        """Replay a batch of frames in compiled calls (:meth:`SignalDecoder.decode_run
+        <mu_can.decoding.decoder.SignalDecoder.decode_run>`), after ``read`` frames of the
+        log; return the count read then. Between the calls: a full step queue runs, a time
+        jump re-anchors the clock."""
+        runs, queue = self._runs, self._queue
+        assert runs is not None and queue is not None  # as feed chose this path
+        n = batch.t_ns.shape[0]
+        if n == 0:
+            return read
+        rows = np.array([runs.index.get(key, -1) for key in batch.keys], dtype=np.int64)
+        message = rows[batch.key]
+        clock = self._clock
+        clock[STARTED] = self._next_step_ns is not None
+        clock[NEXT_STEP] = self._next_step_ns or 0
+        decode_run = self.pipeline.decoder.decode_run
+        at = 0
+        while True:
+            clock[QUEUED] = queue.n
+            at = decode_run(at, batch.t_ns, message, batch.data, batch.data_start,
+                            batch.data_stop, clock, *queue.buffers)
+            queue.n = int(clock[QUEUED])
+            self._next_step_ns = int(clock[NEXT_STEP])
+            if clock[STOPPED] == DONE:
+                return read + n
+            if clock[STOPPED] == QUEUE_FULL:
+                queue.run()
+            else:
+                t_ns = int(batch.t_ns[at])
+                self._jump(t_ns, read + at + 1, log)
+                clock[NEXT_STEP] = self._next_step_ns = t_ns
 
     def finish(self) -> ReplaySummary:
         """Close the replay: the steps still queued run, then the summary, with the
@@ -179,6 +242,9 @@ class Replayer:
                 self.summary.output_frames += 1
 
     def _jump(self, t_ns: int, frame_number: int, log: LogSummary | None) -> None:
+        """Re-anchor the step clock at the frame ``frame_number`` of ``log``, at ``t_ns``."""
+        assert self._next_step_ns is not None  # a jump is from the clock's time
+        self._jumped_ns += t_ns - self._next_step_ns
         self.summary.time_jumps += 1
         if len(self.summary.first_jumps) < MAX_EXAMPLES:
             where = f"frame {frame_number}" + (f" of {log.source}" if log is not None else "")
@@ -206,26 +272,29 @@ class _StepQueue:
         self._counter = np.zeros(QUEUE_STEPS, dtype=np.int64)
         self._statuses = np.zeros(QUEUE_STEPS, dtype=np.int64)
         self._rows = np.zeros((QUEUE_STEPS, ROW_SIZE))
-        self._n = 0
+        self.n = 0
+        """Steps queued."""
+        self.buffers = (self._t_ns, self._signals, self._integrity, self._counter)
+        """The queue's times, inputs and E2E counts, for a compiled caller to fill."""
 
     def add(self, t_ns: int) -> None:
         """Queue the step at ``t_ns`` [ns] on the inputs fresh now; run the queue once full."""
-        n = self._n
+        n = self.n
         decoder = self._pipeline.decoder
         decoder.inputs_at(t_ns, self._signals[n])
         self._t_ns[n] = t_ns
         self._integrity[n] = decoder.integrity_rejections
         self._counter[n] = decoder.counter_rejections
-        self._n = n = n + 1
+        self.n = n = n + 1
         if n == QUEUE_STEPS:
             self.run()
 
     def run(self) -> None:
         """Run the queued steps and write their rows."""
-        n = self._n
+        n = self.n
         if n == 0:
             return
-        self._n = 0
+        self.n = 0
         t_ns, statuses, rows = self._t_ns[:n], self._statuses[:n], self._rows[:n]
         self._pipeline.run_steps(t_ns, self._signals[:n], self._integrity[:n],
                                  self._counter[:n], statuses, rows)
