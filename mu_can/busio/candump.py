@@ -8,9 +8,11 @@ bytes; ``R`` or ``R<len>`` for a remote frame; ``#<flags>HEX`` for a CAN FD fram
 have the CAN_ERR_FLAG bit in an 8-digit ID.
 
 The reader yields the classic data frames and counts every other line in a ``LogSummary``. It
-reads the file in chunks of whole lines and decodes each column-wise at C speed
-(``_candump_batch``); a line that decoder rejects is set aside and classified on its own
-(``_candump_lines``), and the lines around it go back to the column-wise decoder.
+reads the file in chunks of whole lines. Where few IDs are wanted, a compiled scan finds and
+decodes their lines (``_candump_scan``); else, and where the scan cannot tell, each chunk is
+decoded column-wise at C speed (``_candump_batch``); a line that decoder rejects is set aside
+and classified on its own (``_candump_lines``), and the lines around it go back to the
+column-wise decoder.
 """
 
 from __future__ import annotations
@@ -225,7 +227,9 @@ def read_candump(
     Returns
     -------
     frames
-        Iterator of ``Frame`` in file order; the file is opened on the first ``next()``.
+        Iterator of ``Frame`` in file order; the file is opened on the first ``next()``. A
+        :class:`FrameStream`, which also gives the frames chunk by chunk, column-wise where
+        the compiled scan decoded them.
     summary
         Filled while ``frames`` is consumed; ``summary.complete`` once it is exhausted.
 

@@ -103,7 +103,7 @@ def _counter_accepts(reference: NDArray[np.int64], counter: int, t_ns: int, modu
     if delta == 0:
         return False
     reference[LAST] = counter
-    return delta <= max_delta
+    return bool(delta <= max_delta)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -219,7 +219,7 @@ def decode_frames(
     clock[NEXT_STEP] = next_step
     clock[QUEUED] = queued
     clock[STOPPED] = DONE
-    return t_ns.shape[0]
+    return int(t_ns.shape[0])
 
 
 class RunMessage(NamedTuple):

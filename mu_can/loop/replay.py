@@ -190,7 +190,7 @@ class Replayer:
         jump re-anchors the clock."""
         runs, queue = self._runs, self._queue
         assert runs is not None and queue is not None  # as feed chose this path
-        n = batch.t_ns.shape[0]
+        n = int(batch.t_ns.shape[0])
         if n == 0:
             return read
         rows = np.array([runs.index.get(key, -1) for key in batch.keys], dtype=np.int64)
