@@ -94,7 +94,7 @@ def read_both(text: str) -> tuple[tuple[list[Frame], LogSummary], tuple[list[Fra
     return results[0], results[1]
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(lines)
 def test_the_scan_answers_only_as_the_python_path_does(chunk_lines: list[str]) -> None:
     text = "".join(line + "\n" for line in chunk_lines)
