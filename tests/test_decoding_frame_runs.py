@@ -21,6 +21,7 @@ from mu_can.decoding import REFERENCE_DBC, load_database
 from mu_can.decoding.database import message_layout
 from mu_can.decoding.decoder import COUNT_NAMES
 from mu_can.decoding.e2e import E2EProfile, message_e2e
+from mu_can.decoding.frame_runs import p01_crc, p02_crc
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.loop.estimate_table import EstimateTableWriter
 from mu_can.loop.pipeline import Pipeline
@@ -123,6 +124,19 @@ def test_a_run_accepts_rejects_and_decodes_as_the_per_frame_path(specs, n_chunks
     assert np.array_equal(inputs, inputs_ref, equal_nan=True)
     assert lines == lines_ref
     assert table == table_ref
+
+
+@settings(max_examples=300)
+@given(st.binary(min_size=2, max_size=8), st.integers(0, 0xFFFF), st.binary(min_size=16,
+                                                                         max_size=16))
+def test_the_compiled_crcs_are_the_e2e_library_s(payload: bytes, data_id: int,
+                                                 data_id_list: bytes) -> None:
+    p01, p02 = bytearray(payload), bytearray(payload)
+    e2e.p01.e2e_p01_protect(p01, data_id, increment_counter=False)
+    e2e.p02.e2e_p02_protect(p02, data_id_list, increment_counter=False)
+    assert p01_crc(np.frombuffer(bytes(p01), dtype=np.uint8), data_id) == p01[0]
+    assert p02_crc(np.frombuffer(bytes(p02), dtype=np.uint8),
+                   np.frombuffer(data_id_list, dtype=np.uint8)) == p02[0]
 
 
 def test_the_runs_see_every_reason_and_a_full_queue() -> None:
