@@ -8,9 +8,11 @@ bytes; ``R`` or ``R<len>`` for a remote frame; ``#<flags>HEX`` for a CAN FD fram
 have the CAN_ERR_FLAG bit in an 8-digit ID.
 
 The reader yields the classic data frames and counts every other line in a ``LogSummary``. It
-reads the file in chunks of whole lines and decodes each column-wise at C speed
-(``_candump_batch``); a line that decoder rejects is set aside and classified on its own
-(``_candump_lines``), and the lines around it go back to the column-wise decoder.
+reads the file in chunks of whole lines. Where few IDs are wanted, a compiled scan finds and
+decodes their lines (``_candump_scan``); else, and where the scan cannot tell, each chunk is
+decoded column-wise at C speed (``_candump_batch``); a line that decoder rejects is set aside
+and classified on its own (``_candump_lines``), and the lines around it go back to the
+column-wise decoder.
 """
 
 from __future__ import annotations
@@ -36,12 +38,14 @@ from mu_can.busio._candump_lines import (
     LineClassifier,
     frames_by_line,
 )
+from mu_can.busio._candump_scan import CompiledSparseScan
 from mu_can.busio.errors import LogFormatError
 from mu_can.busio.frames import (
     MAX_CLASSIC_LEN,
     MAX_EXTENDED_ID,
     MAX_STANDARD_ID,
     Frame,
+    FrameBatch,
     FrameKey,
     check_frame_keys,
 )
@@ -129,16 +133,20 @@ def _open_text(path: str | os.PathLike[str]) -> TextIO:
 
 
 def _frame_runs(
-    source: Source, path_name: str, classifier: LineClassifier
-) -> Iterator[Iterator[Frame]]:
-    """Yield one frame iterator per chunk of ``source``; I/O failures become LogFormatError.
+    source: Source, path_name: str, classifier: LineClassifier, compiled: bool = True
+) -> Iterator[FrameBatch | Iterator[Frame]]:
+    """Yield the frames of each chunk of ``source``; I/O failures become LogFormatError.
 
-    Flattened with ``itertools.chain``, the frames of clean chunks then reach the consumer
-    without passing through any Python-level generator.
+    Where few IDs are wanted, each chunk first goes to the compiled scan (unless
+    ``compiled`` is false), whose frames come as a batch, and to the Python path where the
+    scan cannot tell; the frames and counts are the same either way.
     """
     summary = classifier.summary
     wanted = classifier.wanted
-    search = sparse_search(wanted) if wanted and len(wanted) <= _MAX_SPARSE_IDS else None
+    search = scan = None
+    if wanted and len(wanted) <= _MAX_SPARSE_IDS:
+        search = sparse_search(wanted)
+        scan = CompiledSparseScan(wanted) if compiled else None
     try:
         stream = _open_text(source) if isinstance(source, str | os.PathLike) else source
     except OSError as exc:
@@ -165,8 +173,18 @@ def _frame_runs(
                 continue
             text = carry + block[:end] if carry else block[:end]
             carry = block[end:]
-            n_lines = text.count("\n")
-            yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], search)
+            scanned = None if scan is None else scan.decode(text, classifier.ids,
+                                                            classifier.resolve_id)
+            if scanned is not None:
+                batch, n_lines = scanned
+                n_frames = batch.t_ns.shape[0]
+                summary.records += n_lines
+                summary.frames += n_frames
+                summary.add_bulk(UNUSED, n_lines - n_frames)
+                yield batch
+            else:
+                n_lines = text.count("\n")
+                yield from _chunk_runs(text, n_lines, lineno, classifier, [_MAX_RETRIES], search)
             lineno += n_lines
         if overlong:
             summary.note(MALFORMED, lineno)
@@ -209,7 +227,9 @@ def read_candump(
     Returns
     -------
     frames
-        Iterator of ``Frame`` in file order; the file is opened on the first ``next()``.
+        Iterator of ``Frame`` in file order; the file is opened on the first ``next()``. A
+        :class:`FrameStream`, which also gives the frames chunk by chunk, column-wise where
+        the compiled scan decoded them.
     summary
         Filled while ``frames`` is consumed; ``summary.complete`` once it is exhausted.
 
@@ -235,7 +255,36 @@ def read_candump(
     path_name = _source_name(source)
     summary = LogSummary(source=path_name)
     classifier = LineClassifier(summary, wanted)
-    return chain.from_iterable(_frame_runs(source, path_name, classifier)), summary
+    return FrameStream(_frame_runs(source, path_name, classifier)), summary
+
+
+class FrameStream(Iterator[Frame]):
+    """The frames of a candump log, or the same as the chunks the reader decoded them in.
+
+    Iterated, it yields ``Frame`` tuples; :meth:`chunks` instead gives each chunk's frames
+    as a :class:`~mu_can.busio.frames.FrameBatch` where the compiled scan found them, else
+    as an iterator of frames, for a consumer that takes arrays. Use one or the other.
+    """
+
+    def __init__(self, chunks: Iterator[FrameBatch | Iterator[Frame]]) -> None:
+        self._chunks = chunks
+        self._frames = chain.from_iterable(map(_chunk_frames, chunks))
+
+    def __iter__(self) -> Iterator[Frame]:
+        # The chain itself: the frames of clean chunks reach the consumer without passing
+        # through any Python-level call.
+        return self._frames
+
+    def __next__(self) -> Frame:
+        return next(self._frames)
+
+    def chunks(self) -> Iterator[FrameBatch | Iterator[Frame]]:
+        """The frames chunk by chunk, as the reader decoded them."""
+        return self._chunks
+
+
+def _chunk_frames(chunk: FrameBatch | Iterator[Frame]) -> Iterator[Frame]:
+    return chunk.frames() if isinstance(chunk, FrameBatch) else chunk
 
 
 def _source_name(source: Source) -> str:
