@@ -13,7 +13,8 @@ replayed with ``mu-can replay x.log --config <spec.yaml> --out x.csv``, both in-
 ``mu_can.cli.main.main``. ``spec.yaml`` is what a user writes from the spec sheet,
 ``mu_can.simulation.vehicles.write_config(vehicle, path, None, stiffness_error)``: no tyre
 data, the generic slip stiffnesses off by the cell's error (default +30 % / -30 % and the
-reverse), and the signals' timeouts fitted to the profile's frame rates (:func:`spec_config`).
+reverse), and the signals' timeouts fitted to the profile's frame rates (:func:`spec_config`);
+no ``filter:`` section, so the keys' defaults, unless ``--method M`` names the filter method.
 The tables are scored by :mod:`mu_can.evaluation.honesty` (definitions there).
 
 Printed, per level and apart for the tuning cells and the held-out ones (an ``awd`` car or a
@@ -37,11 +38,13 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 import yaml
 
 from mu_can.cli.main import main as cli_main
+from mu_can.estimator.settings import FilterMethod
 from mu_can.evaluation.honesty import (
     LEVEL_NAMES,
     ColumnHonesty,
@@ -55,6 +58,7 @@ from mu_can.simulation.tyre import HELD_OUT_TYRES, TYRE_FAMILY
 from mu_can.simulation.vehicles import BENCH_VEHICLES, write_config
 
 SCALINGS = ("peak", "similar")
+METHODS = get_args(FilterMethod)
 SLOPED_ROAD = "grade=6%,bank=-3%"
 ROADS = ("flat", SLOPED_ROAD)
 STIFFNESS_ERRORS = ((0.3, -0.3), (-0.3, 0.3))
@@ -77,6 +81,9 @@ class Cell:
     scaling: str
     seed: int
     stiffness_error: tuple[float, float]
+    method: str = ""
+    """The filter method the config names (``filter.method``); empty: none, the key's default,
+    as a user who writes no ``filter:`` section gets."""
 
     @property
     def held_out(self) -> bool:
@@ -108,7 +115,7 @@ def _run_cli(argv: Sequence[str]) -> tuple[int, str]:
 
 def spec_config(cell: Cell, path: Path) -> Path:
     """Write the spec-sheet config of ``cell`` to ``path``, each signal's timeout fitted to
-    the rate its profile sends the message at.
+    the rate its profile sends the message at, and the cell's filter method if it names one.
 
     The bench's DBC gives every message its own cycle time (10-20 ms) whatever rate the
     profile sends it at; a car that sends at 13 Hz has a DBC saying so, from which the
@@ -116,12 +123,14 @@ def spec_config(cell: Cell, path: Path) -> Path:
     """
     write_config(BENCH_VEHICLES[cell.vehicle], path, None, cell.stiffness_error)
     profile = SENSOR_PROFILES[cell.sensors]
-    if profile.frame_rates_hz:
+    if profile.frame_rates_hz or cell.method:
         top = yaml.safe_load(path.read_text(encoding="utf-8"))
         for entry in top["signals"].values():
             rate_hz = profile.frame_rate_hz(entry["message"])
             if rate_hz is not None:
                 entry["timeout_s"] = round(3.0 / rate_hz, 6)
+        if cell.method:
+            top["filter"] = {"method": cell.method}
         path.write_text(yaml.safe_dump(top, sort_keys=False), encoding="utf-8")
     return path
 
@@ -163,7 +172,7 @@ def build_grid(args: argparse.Namespace) -> list[Cell]:
     scalings = args.scaling or (("peak",) if quick else SCALINGS)
     errors = args.stiffness_error or (STIFFNESS_ERRORS[:1] if quick else STIFFNESS_ERRORS)
     seeds = range(args.seed, args.seed + max(1, args.seeds))
-    return [Cell(v, t, sc, se, r, sca, seed, e)
+    return [Cell(v, t, sc, se, r, sca, seed, e, args.method or "")
             for v in vehicles for t in tyres for sc in scenarios for se in sensors
             for r in roads for sca in scalings for seed in seeds for e in errors]
 
@@ -346,6 +355,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         metavar="EX/EY", help="the configured stiffnesses' error in %% "
                         "(longitudinal/cornering; default 30/-30 and -30/30; a negative "
                         "first value after =, as --stiffness-error=-30/30)")
+    parser.add_argument("--method", choices=METHODS,
+                        help="the filter method every cell's config names (default: none, "
+                        "the filter.method key's own default)")
     parser.add_argument("--seed", type=int, default=0, help="first simulator seed (default 0)")
     parser.add_argument("--seeds", type=int, default=1, metavar="N",
                         help="seeds from --seed on (default 1)")
@@ -378,7 +390,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for r in results:
         if r.scores is None:
             print(f"failed: {r.cell.name}: {r.error}")
-    print(f"\n{len(results)} cells in {wall:.0f} s wall ({args.jobs} job(s), "
+    print(f"\nfilter method: {args.method or 'the key default'}; "
+          f"{len(results)} cells in {wall:.0f} s wall ({args.jobs} job(s), "
           f"{sum(r.seconds for r in results):.0f} s summed over cells)")
     return 0
 

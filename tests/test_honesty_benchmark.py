@@ -9,6 +9,7 @@ import yaml
 
 from benchmarks.honesty import QUICK_TYRES, Cell, build_grid, main, parse_args, spec_config
 from mu_can.config import load_config
+from mu_can.estimator.settings import EstimatorSettings
 from mu_can.simulation.tyre import HELD_OUT_TYRES
 
 
@@ -56,3 +57,17 @@ def test_help_prints_every_option(capsys):
         parse_args(["--help"])
     assert stop.value.code == 0
     assert "grade=6%,bank=-3%" in capsys.readouterr().out
+
+
+def test_method_names_the_filter_in_every_cells_config_and_none_leaves_the_keys_default(
+        tmp_path):
+    cells = build_grid(parse_args(["--method", "ekf", "--scenario", "cruise", "--tyre", "winter",
+                                   "--vehicle", "sedan"]))
+    assert {c.method for c in cells} == {"ekf"}
+    assert load_config(spec_config(cells[0], tmp_path / "e.yaml")).estimator.method == "ekf"
+    plain = replace(cells[0], method="")
+    written = yaml.safe_load(spec_config(plain, tmp_path / "d.yaml").read_text())
+    assert "filter" not in written
+    assert load_config(tmp_path / "d.yaml").estimator == EstimatorSettings()
+    with pytest.raises(SystemExit):
+        parse_args(["--method", "kf"])
