@@ -52,6 +52,21 @@ def test_paper_wet_ends_near_the_truth_with_honest_uncertainty(tmp_path, scaling
     assert min(coverages) > COVERAGE_MIN, coverages
 
 
+def test_the_cubature_filter_does_not_read_the_rear_wheels_high_on_the_tyres_own_curves(
+        tmp_path) -> None:
+    # The rear tyres of paper_wet stay weakly informed, their std near the prior's: a
+    # cubature filter predicting its points' mean force, below the force at its mean where
+    # the force bends over the limit, ended them 0.11-0.13 high over the last third
+    cell = Cell("paper_wet", "peak", "ckf", "auto")
+    [result], _ = run_grid([cell], tmp_path)
+    assert result.score is not None, result.error
+    est = read_estimate_table(tmp_path / f"{cell.stem}.csv")
+    truth = read_truth_table(tmp_path / "paper_wet_peak.truth.csv")
+    last = est.t >= est.t[0] + 2.0 * (est.t[-1] - est.t[0]) / 3.0
+    error = est.mu[last].mean(axis=0) - truth.mu[-1]
+    assert np.all(np.abs(error) < 0.06), error
+
+
 def test_split_mu_braking_tells_the_sides_apart_despite_an_accelerometer_offset(tmp_path
                                                                               ) -> None:
     # seed 3 draws the bench's largest a_x offset of the first six, +0.10 m/s^2: integrated

@@ -28,8 +28,14 @@ def _ukf_sharp(*args: Any, **kwargs: Any) -> UnscentedKalmanFilter:
     return UnscentedKalmanFilter(*args, alpha=0.5, beta=2.0, kappa=1.0, **kwargs)
 
 
+def _ckf_textbook(*args: Any, **kwargs: Any) -> CubatureKalmanFilter:
+    """The cubature filter whose predicted measurement is its points' mean."""
+    return CubatureKalmanFilter(*args, predict_at_mean=False, **kwargs)
+
+
 FACTORIES: dict[str, FilterFactory] = {
     "ckf": CubatureKalmanFilter,
+    "ckf-textbook": _ckf_textbook,
     "ukf": UnscentedKalmanFilter,
     "ukf-scaled": _ukf_sharp,
     "ekf": ExtendedKalmanFilter,
@@ -112,14 +118,14 @@ def _saturating_model(rng: np.random.Generator, n: int, m: int) -> Callable[[Arr
 
 
 @pytest.mark.parametrize(("n", "m"), [(1, 1), (3, 2), (5, 3), (6, 4)])
-def test_unit_unscented_filter_reproduces_the_cubature_filter(n: int, m: int) -> None:
+def test_unit_unscented_filter_reproduces_the_textbook_cubature_filter(n: int, m: int) -> None:
     rng = np.random.default_rng(n + 10 * m)
     x0 = rng.normal(size=n)
     p0 = oracle.random_covariance(rng, n)
     q = oracle.random_covariance(rng, n, scale=0.01)
     r = oracle.random_covariance(rng, m, scale=0.1)
     h = _saturating_model(rng, n, m)
-    ckf = CubatureKalmanFilter(x0, p0, q, r)
+    ckf = CubatureKalmanFilter(x0, p0, q, r, predict_at_mean=False)
     ukf = UnscentedKalmanFilter(x0, p0, q, r, alpha=1.0, beta=0.0, kappa=0.0)
     for _ in range(500):
         z = h(rng.normal(size=(1, n)))[0]
@@ -133,6 +139,65 @@ def test_unit_unscented_filter_reproduces_the_cubature_filter(n: int, m: int) ->
         np.testing.assert_allclose(ukf.x, ckf.x, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(ukf.P, ckf.P, rtol=1e-12, atol=1e-12)
         assert ukf.nis == pytest.approx(ckf.nis, rel=1e-12)
+
+
+@pytest.mark.parametrize(("n", "m"), [(1, 1), (3, 2), (5, 3), (6, 4)])
+def test_the_cubature_filter_predicts_h_at_its_mean_on_the_unscented_filters_points(
+        n: int, m: int) -> None:
+    rng = np.random.default_rng(n + 10 * m)
+    x0 = rng.normal(size=n)
+    p0 = oracle.random_covariance(rng, n)
+    q = oracle.random_covariance(rng, n, scale=0.01)
+    r = oracle.random_covariance(rng, m, scale=0.1)
+    h = _saturating_model(rng, n, m)
+    ckf = CubatureKalmanFilter(x0, p0, q, r)
+    ukf = UnscentedKalmanFilter(x0, p0, q, r, alpha=1.0, beta=0.0, kappa=0.0)
+    for _ in range(50):
+        z = h(rng.normal(size=(1, n)))[0]
+        ckf.predict()
+        ukf.predict()
+        np.testing.assert_array_equal(ukf.points, ckf.points)
+        np.testing.assert_array_equal(ckf.points[0], ckf.x)
+        y = h(ckf.points)
+        ckf.update(z, y)
+        np.testing.assert_array_equal(ckf.predicted_measurement, y[0])
+        np.testing.assert_array_equal(ckf.innovation, z - y[0])
+        # the same points from here on: the filters differ in their updates only
+        ukf.x, ukf.P = ckf.x, ckf.P
+
+
+def _concave_force(points: Array) -> Array:
+    """A tyre's force per load against its mu (column 0) at a fixed slip demand of 0.9:
+    mu where the tyre saturates, bending smoothly to the demand above it."""
+    mu = points[:, :1]
+    return 0.9 - np.logaddexp(0.0, -12.0 * (mu - 0.9)) / 12.0
+
+
+@pytest.mark.parametrize("mu_true", [0.9, 1.0])
+def test_a_wide_spread_over_a_concave_limit_does_not_bias_the_cubature_filter_up(
+        mu_true: float) -> None:
+    # Q regrows the variance to its cap of 0.15^2 before every update (a model error kept in
+    # P, as the estimator's force-shape floor keeps it): the textbook filter settles where
+    # the points' mean force matches z, above the truth; h at the mean matches it there.
+    rng = np.random.default_rng(3)
+    r = np.array([[0.02**2]])
+    wide = [[0.15**2]]
+    cap = np.array([0.15**2])
+    ckf = CubatureKalmanFilter([0.8], wide, wide, r, variance_cap=cap)
+    textbook = CubatureKalmanFilter([0.8], wide, wide, r, variance_cap=cap,
+                                    predict_at_mean=False)
+    truth = _concave_force(np.array([[mu_true]]))[0]
+    settled = []
+    for k in range(400):
+        z = truth + rng.normal(scale=0.02, size=1)
+        for f in (ckf, textbook):
+            f.predict()
+            f.update(z, _concave_force(np.asarray(f.points)))
+        if k >= 300:
+            settled.append((ckf.x[0], textbook.x[0]))
+    ckf_mean, textbook_mean = np.mean(settled, axis=0)
+    assert abs(ckf_mean - mu_true) < 0.02
+    assert textbook_mean - mu_true > 0.05
 
 
 @pytest.mark.parametrize("name", ["ckf", "ukf", "ekf"])
@@ -317,13 +382,13 @@ def test_points_follow_the_documented_layouts() -> None:
     ckf = CubatureKalmanFilter(x0, p0, np.zeros((2, 2)), np.eye(1))
     ukf = UnscentedKalmanFilter(x0, p0, np.zeros((2, 2)), np.eye(1), alpha=0.5, kappa=1.0)
     ekf = ExtendedKalmanFilter(x0, p0, np.zeros((2, 2)), np.eye(1), relative_step=1e-3)
-    assert (ckf.n_points, ukf.n_points, ekf.n_points) == (4, 5, 5)
+    assert (ckf.n_points, ukf.n_points, ekf.n_points) == (5, 5, 5)
     # Columns of S = diag(2, 3), scaled by sqrt(n) = sqrt(2) for the CKF and by
     # sqrt(alpha^2 (n + kappa)) = sqrt(0.75) for the UKF.
     offsets = np.diag([2.0, 3.0])
     ckf_pairs = np.concatenate([x0 + np.sqrt(2.0) * offsets, x0 - np.sqrt(2.0) * offsets])
     ukf_pairs = np.concatenate([x0 + np.sqrt(0.75) * offsets, x0 - np.sqrt(0.75) * offsets])
-    np.testing.assert_allclose(ckf.points, ckf_pairs, rtol=1e-15)
+    np.testing.assert_allclose(ckf.points, np.concatenate([x0[None, :], ckf_pairs]), rtol=1e-15)
     np.testing.assert_allclose(ukf.points, np.concatenate([x0[None, :], ukf_pairs]), rtol=1e-15)
     # h_j = 1e-3 max(1, |x_j|) = (1e-3, 2e-3)
     ekf_points = np.array([[1, -2], [1.001, -2], [1, -1.998], [0.999, -2], [1, -2.002]])

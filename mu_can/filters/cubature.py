@@ -14,9 +14,27 @@ class CubatureKalmanFilter(SigmaPointFilter):
     """Cubature Kalman filter of ``x_k+1 = x_k + dx + w``, ``z = h(x) + v``; caller evaluates h.
 
     The third-degree spherical-radial cubature rule of Arasaratnam & Haykin (2009): 2n points
-    ``x +/- sqrt(n) S e_i`` with weights 1/(2n), S the lower Cholesky factor of P. Because
-    the process model is a random walk with a known drift ``dx``, the time update is exact
-    (``x += dx``, ``P += Q``) and needs no cubature; the points are then drawn from the
+    ``x +/- sqrt(n) S e_i`` with weights 1/(2n), S the lower Cholesky factor of P, give the
+    cross covariance Pxy and the innovation covariance Pyy. By default the predicted
+    measurement is h at the mean, ``y_hat = h(x)``, from a centre point ``points[0] = x``
+    (weight 1 in y_hat, 0 in the covariances), not the cubature mean ``sum_i Y_i / (2n)``;
+    Pyy is taken about that y_hat, so it holds the gap between the two besides the points'
+    spread. ``predict_at_mean=False`` is the textbook rule: 2n points, y_hat their mean (the
+    :class:`~mu_can.filters.UnscentedKalmanFilter` with ``alpha = 1, beta = 0, kappa = 0``
+    on the same pairs).
+
+    Why h at the mean: where h is concave over the points' spread (a tyre's force near its
+    friction limit, as a function of mu), ``sum_i Y_i / (2n) < h(x)`` by about
+    ``h'' P / 2``, a term independent of the spread's scale. A wide P that the data do not
+    shrink (an unobservable direction, a model-error floor held in P) keeps it from step to
+    step, and the textbook filter then settles where that mean, not h(x), matches z: above
+    the truth. With y_hat = h(x) the filter settles where the model at its estimate
+    explains the measurement, as the EKF does, and keeps the cubature rule's derivative-free
+    secants over the spread for its gain, where the EKF's derivative at the mean vanishes
+    (a tyre in its linear range).
+
+    Because the process model is a random walk with a known drift ``dx``, the time update is
+    exact (``x += dx``, ``P += Q``) and needs no cubature; the points are then drawn from the
     predicted (x, P), so that the gain accounts for Q. (filterpy's CKF reuses the propagated
     points in its update, so its gain ignores Q.)
 
@@ -43,6 +61,9 @@ class CubatureKalmanFilter(SigmaPointFilter):
         Box bounds on the mean, -inf and +inf by default.
     variance_cap : (n,) array_like, optional
         Largest predicted variance of each state, +inf by default.
+    predict_at_mean : bool
+        Predict the measurement as h at the mean (default), or as the cubature points' mean
+        (False: the textbook rule).
 
     Attributes
     ----------
@@ -55,13 +76,16 @@ class CubatureKalmanFilter(SigmaPointFilter):
     R : (m, m) ndarray
         Measurement noise covariance, may be written in place between steps.
     points : (n_points, n) ndarray
-        Where the caller evaluates h; rewritten by ``predict`` and ``update``.
+        Where the caller evaluates h: row 0 the mean (``predict_at_mean`` only), then the
+        pairs ``x + sqrt(n) S e_i`` (i = 0..n-1) and ``x - sqrt(n) S e_i``; rewritten by
+        ``predict`` and ``update``.
     n_points, n_states, n_measurements : int
-        2n, n and m.
+        2n + 1 (2n without ``predict_at_mean``), n and m.
     innovation : (m,) ndarray
         ``z - y_hat`` of the last update.
     predicted_measurement : (m,) ndarray
-        ``y_hat`` of the last update.
+        ``y_hat`` of the last update: ``h(x)``, or the points' mean without
+        ``predict_at_mean``.
     innovation_covariance : (m, m) ndarray
         Pyy of the last update.
     innovation_covariance_factor : (m, m) ndarray
@@ -114,7 +138,9 @@ class CubatureKalmanFilter(SigmaPointFilter):
     ----------
     I. Arasaratnam, S. Haykin, "Cubature Kalman filters", IEEE Transactions on Automatic
     Control 54(6), 2009. Equation numbers in the code are those of the CKF summary of
-    Ji & Wu (eqs. 20-33).
+    Ji & Wu (eqs. 20-33), but eq. 28, whose cubature mean this filter replaces by h(x). The
+    divided-difference filters of M. Norgaard, N. K. Poulsen, O. Ravn, "New developments in
+    state estimation for nonlinear systems", Automatica 36(11), 2000, take h(x) likewise.
     """
 
     def __init__(
@@ -127,13 +153,22 @@ class CubatureKalmanFilter(SigmaPointFilter):
         lower: ArrayLike | None = None,
         upper: ArrayLike | None = None,
         variance_cap: ArrayLike | None = None,
+        predict_at_mean: bool = True,
     ) -> None:
+        self._predict_at_mean = bool(predict_at_mean)
         super().__init__(x0, P0, Q, R, lower, upper, variance_cap)
 
     def _point_count(self, n: int) -> int:
-        return 2 * n
+        return 2 * n + 1 if self._predict_at_mean else 2 * n
 
     def _rule(self, n: int) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         # eq. 21: xi_i = sqrt(n) [1]_i, w_i = 1 / (2n), for i = 1..2n
         weights = np.full(2 * n, 1.0 / (2 * n))
-        return math.sqrt(n), weights, weights
+        if not self._predict_at_mean:
+            return math.sqrt(n), weights, weights
+        # behind the centre point x_0 = x, which alone gives y_hat = h(x) (class docstring)
+        # and adds nothing to Pxy and Pyy but their centre y_hat
+        mean_weights = np.zeros(2 * n + 1)
+        mean_weights[0] = 1.0
+        covariance_weights = np.concatenate(([0.0], weights))
+        return math.sqrt(n), mean_weights, covariance_weights

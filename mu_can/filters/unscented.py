@@ -20,7 +20,8 @@ class UnscentedKalmanFilter(SigmaPointFilter):
     Cholesky factor of the predicted P; mean weights ``W0m = lambda / (n + lambda)``,
     covariance weights ``W0c = W0m + 1 - alpha^2 + beta``, and ``1 / (2 (n + lambda))`` for
     the other points. The defaults ``alpha = 1``, ``beta = 0``, ``kappa = 0`` give the
-    centre point zero weight and reproduce :class:`~mu_can.filters.CubatureKalmanFilter`.
+    centre point zero weight and reproduce the textbook cubature rule,
+    :class:`~mu_can.filters.CubatureKalmanFilter` with ``predict_at_mean=False``.
 
     Interface, attributes, covariance guard, variance cap and bound projection are those of
     :class:`~mu_can.filters.CubatureKalmanFilter`, with ``n_points = 2n + 1``.

@@ -58,9 +58,11 @@ def time_update(
 
 
 def cubature_rule(n: int) -> tuple[float, Array, Array]:
-    """Scale sqrt(n) and the equal weights 1/(2n) of the 2n cubature points."""
-    w = np.full(2 * n, 1.0 / (2 * n))
-    return math.sqrt(n), w, w
+    """Scale sqrt(n) and the weights of the CKF's 2n + 1 points: the centre alone for the
+    predicted measurement h(x), the 2n cubature points at 1/(2n) each for the covariances."""
+    wm = np.concatenate([[1.0], np.zeros(2 * n)])
+    wc = np.concatenate([[0.0], np.full(2 * n, 1.0 / (2 * n))])
+    return math.sqrt(n), wm, wc
 
 
 def unscented_rule(n: int, alpha: float, beta: float, kappa: float) -> tuple[float, Array, Array]:
