@@ -9,6 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
+from mu_can.config import load_config
 from mu_can.estimator import EstimatorSettings, MuEstimator, Signal, Status, make_estimator
 from mu_can.estimator.settings import TyreModelForm
 from mu_can.estimator.signals import N_SIGNALS
@@ -461,3 +462,18 @@ def test_the_compiled_step_is_its_parts_bit_for_bit(method, model):
     for bit in (Status.INPUTS_STALE, Status.FILTER_RESET, Status.LOW_SPEED,
                 Status.INPUTS_IMPLAUSIBLE, Status.RELEARNING):
         assert seen & bit, bit
+
+
+def test_the_cubature_filter_predicts_h_at_its_mean_only_on_the_tyres_own_curves():
+    # On Dugoff's shape the points' mean stays, whose upward term near the limit offsets
+    # Dugoff's low reading below it (MuEstimator._make_filter): the honesty bench's spec-sheet
+    # configs, without curves, keep the textbook rule
+    curves = load_config(None)
+    assert curves.tyre.has_curves
+    for tyre, centred in ((curves.tyre, True), (TyreParameters(), False)):
+        estimator = MuEstimator(curves.vehicle, tyre, EstimatorSettings(method="ckf"))
+        f = estimator.filter
+        assert f.n_points == 2 * f.n_states + centred
+        run(estimator, [0.6, 0.6, 0.6, 0.6], 2.0, sine_steer(0.05, 0.5))
+        if centred:
+            np.testing.assert_array_equal(f.points[0], f.x)
