@@ -51,12 +51,13 @@ _REDRAW: tuple[str, tuple[Arg, ...]] = ("int64", (_F1, _F2, _F2, "float64", _F2)
 
 # the step's buffers after its time and inputs: the estimator's (from the excitation
 # reference to the levels: those of the excitation, the floor and the levels), then the
-# filter's kernel_state, then the learnt stiffness factors' buffer
+# filter's kernel_state, then the learnt stiffness factors' buffer, the gated points and
+# the shape's reach
 _STEP_STATE: tuple[Arg, ...] = (
     _F1, _F1, _F2, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2, _F2, _F1, _F2, _F1, _F1, _F1, _F2,
     _F1, _F1, _F1, _F2, _F2, _F1, _F1, _F1,
     "int64", "float64", _F1, _F2, _F2, _F2, _F1, _F2, _B1, _F2, _F2, _F2, _F3, _F2, _F2, _F2,
-    _F2, _F3, _F1, _F2,
+    _F2, _F3, _F1, _F2, _F1,
 )
 
 ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {

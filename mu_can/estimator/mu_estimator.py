@@ -27,6 +27,7 @@ from mu_can.estimator.settings import (
     EstimatorSettings,
     pack_settings,
 )
+from mu_can.estimator.shape_reach import initial_shape_reach
 from mu_can.estimator.signals import N_SIGNALS
 from mu_can.estimator.status import (
     DISCARDS_LEARNT,
@@ -187,6 +188,8 @@ class MuEstimator:
         self.std = np.sqrt(p0_diag[:4])
         # the mu excitation is judged at: from zero, the first update lifts it to mu + std
         self._excitation_reference = np.zeros(4)
+        # how high the truth may lie over an estimate the tyre's shape read low
+        self._shape_reach = initial_shape_reach()
         self._floor_state = initial_floor_state()
         self._load_weights = np.array(vertical_loads(self._p, 0.0, 0.0))
         self._load_weights /= self._load_weights.sum()
@@ -218,7 +221,7 @@ class MuEstimator:
             self._jacobian, self.std, self._nis_mean, self._x0, self._p0,
             self._excitation_reference, self._floor_state, self._load_weights,
             self._axle_weights, self._floor_rows, self._floors, self._floor_dual, self.levels,
-            *self.filter.kernel_state, self._stiffness, self._gated_points,
+            *self.filter.kernel_state, self._stiffness, self._gated_points, self._shape_reach,
         )
         # what discard_learnt restores, in place: the step's own restart, without allocating
         state = dict(zip(compiled.KERNEL_STATE_FIELDS, self.filter.kernel_state, strict=True))

@@ -6,9 +6,10 @@ own (:func:`~mu_can.estimator.conditioning.condition_step`, the filter's
 :func:`~mu_can.filters.compiled.predict` and :func:`~mu_can.filters.compiled.update`,
 :func:`~mu_can.vehicle.kernels.measure_points_scaled`,
 :func:`~mu_can.estimator.excitation.assess_update`), then the floor held, the levels
-written and the shape's mid-range error added to the reported stds
+written and the shape's mid-range error and reach added to the reported stds
 (:mod:`~mu_can.estimator.floor`, :mod:`~mu_can.estimator.levels`,
-:func:`~mu_can.estimator.shape_error.report_shape_bias`), called in the
+:func:`~mu_can.estimator.shape_error.report_shape_bias`,
+:mod:`~mu_can.estimator.shape_reach`), called in the
 same order on the same buffers, so the result is theirs bit for bit. A filter that fails or
 diverges restarts from its prior inside the step too: a rare path that called a kernel from
 Python would load it from the cache at its first use, inside some later loop period. Raising
@@ -41,6 +42,7 @@ from mu_can.estimator.settings import (
     C_VY_INDEX,
 )
 from mu_can.estimator.shape_error import hold_shape_floor, report_shape_bias
+from mu_can.estimator.shape_reach import hold_shape_reach, report_shape_reach
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.stiffness import K_SCALES, add_stiffness_uncertainty, learn_stiffness
 from mu_can.estimator.vehicle_speed import V_VARIANCE
@@ -147,6 +149,7 @@ def estimate_step(
     square: NDArray[np.float64],
     stiffness: NDArray[np.float64],
     gated_points: NDArray[np.float64],
+    shape_reach: NDArray[np.float64],
 ) -> tuple[int, float, float, int, int]:
     """Advance the estimate to ``t_s`` [s]; returns ``(flags, nis, log_likelihood, predicted,
     updated)``.
@@ -160,7 +163,9 @@ def estimate_step(
     ``gated_points``, the shape of its points, the model is evaluated at
     (:func:`~mu_can.estimator.excitation.gate_unexcited`: a wheel whose slips' worst case
     leaves it uninformed learns nothing from the step's measurements; nor does a wheel
-    flagged WHEEL_RADIUS_MISMATCH, :mod:`~mu_can.estimator.flagged_wheels`). ``flags`` are
+    flagged WHEEL_RADIUS_MISMATCH, :mod:`~mu_can.estimator.flagged_wheels`); the last,
+    ``shape_reach``, the state of the highest truth the shape's misreading leaves open
+    (:mod:`~mu_can.estimator.shape_reach`), held from step to step. ``flags`` are
     the step's status bits; ``nis`` and ``log_likelihood`` (:func:`known_speed_log_likelihood`)
     those of the measurement update, NaN without one;
     ``predicted`` and ``updated`` the statuses of the filter's time and measurement update,
@@ -176,13 +181,16 @@ def estimate_step(
                                  bounds, at_bound, factor, points)
     if predicted < 0:
         return flags, math.nan, math.nan, predicted, 0
-    floor = mu_in_use(c, p, signals, not flags & _UNTRUSTED, floor_state, load_weights)
+    trusted = not flags & _UNTRUSTED
+    floor = mu_in_use(c, p, signals, trusted, floor_state, load_weights)
+    hold_shape_reach(c, signals, trusted, shape_reach)
     if flags & _NO_UPDATE or sign_in_doubt(window):
         if hold_above_floor(floor, x, covariance, bounds, floor_rows, floors, floor_dual):
             compiled.redraw(kind, point_parameter, x, covariance, factor, points)
         for w in range(4):
             std[w] = math.sqrt(covariance[w, w])
         report_shape_bias(c, x, covariance, excitation_reference, std)
+        report_shape_reach(x, shape_reach, std)
         write_levels(x, std, load_weights, floor, axle_weights, levels)
         return flags | _NOT_EXCITED_ANY, math.nan, math.nan, predicted, 0
     normalised = c[C_NORMALISED] != 0.0
@@ -224,5 +232,6 @@ def estimate_step(
     flags |= assess_update(x, covariance, at_bound, p, u, c, r_cov, x_eval, mu_jacobian, std,
                            excitation_reference)
     report_shape_bias(c, x, covariance, excitation_reference, std)
+    report_shape_reach(x, shape_reach, std)
     write_levels(x, std, load_weights, floor, axle_weights, levels)
     return flags, nis, log_likelihood, predicted, updated

@@ -121,6 +121,7 @@ def estimate_steps(
     square: NDArray[np.float64],
     stiffness: NDArray[np.float64],
     gated_points: NDArray[np.float64],
+    shape_reach: NDArray[np.float64],
 ) -> int:
     """Step from index ``start`` through the steps at ``t_s`` [s] (the estimator's clock)
     with the inputs ``signals`` (n, N_SIGNALS); return the index the run stopped at.
@@ -143,7 +144,7 @@ def estimate_steps(
             excitation_reference, floor_state, load_weights, axle_weights, floor_rows, floors,
             floor_dual, levels, kind, point_parameter, x, covariance, q, r_cov, variance_cap,
             bounds, at_bound, factor, points, vectors, matrices, pxy_t, gain_t, weights,
-            jacobian, square, stiffness, gated_points,
+            jacobian, square, stiffness, gated_points, shape_reach,
         )
         no_update = flags & _NO_UPDATE != 0
         if (predicted != 0 or (not no_update and updated > 0) or flags & _DISCARDS_LEARNT

@@ -27,6 +27,7 @@ from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
 from mu_can.estimator.shape_error import hold_shape_floor, report_shape_bias
+from mu_can.estimator.shape_reach import hold_shape_reach, report_shape_reach
 from mu_can.estimator.status import (
     DISCARDS_LEARNT,
     NO_UPDATE,
@@ -73,6 +74,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
     f.predict(e._dx)
     trusted = not flags & (Status.INPUTS_STALE | Status.INPUTS_IMPLAUSIBLE)
     floor = mu_in_use(e._c, e._p, signals, trusted, e._floor_state, e._load_weights)
+    hold_shape_reach(e._c, signals, trusted, e._shape_reach)
     e.innovation_log_likelihood = math.nan
     if flags & NO_UPDATE or sign_in_doubt(e._window):
         flags |= NOT_EXCITED_ANY
@@ -121,6 +123,7 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
             e._excitation_reference,
         )
     report_shape_bias(e._c, f.x, f.P, e._excitation_reference, e.std)
+    report_shape_reach(f.x, e._shape_reach, e.std)
     write_levels(f.x, e.std, e._load_weights, floor, e._axle_weights, e.levels)
     if flags & DISCARDS_LEARNT:  # inputs that may have taught it falsehoods
         e.discard_learnt()
