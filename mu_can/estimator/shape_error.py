@@ -24,7 +24,9 @@ peak. The filter learns through the near-limit error only (in P, above): with th
 one in P too, its common part couples the wheels, and on a split road the low side follows
 the high side down (measured: a wheel below the friction it uses in a third of the steps).
 The mid-range error is reported instead (:func:`report_shape_bias`): the std and the levels'
-std carry it, the filter's gain does not.
+std carry it, the filter's gain does not. Sized at the estimate, it shrinks as the estimate
+falls by it; :mod:`~mu_can.estimator.shape_reach` keeps the truth the measured use leaves
+open within the reported two sigma.
 """
 
 from __future__ import annotations

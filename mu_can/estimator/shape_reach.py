@@ -13,9 +13,9 @@ the right wheels, 0.5 % and 1 % small and not yet calibrated, fell to 0.06-0.25 
 
 What the measurements do bound is the use: the accelerometer's specific force is the tyres'
 force over the mass, |a| / g their load-weighted friction in use. A tyre that works at
-:data:`REACH_UTILISATION` of its peak or more, where the shape's misreading is within what is
-reported, has a peak of at most |a| / (g :data:`REACH_UTILISATION`): that is the highest truth
-the shape's error leaves open, the reach U. The reported std of each wheel is raised so that
+:data:`REACH_UTILISATION` of its peak or more, the least at which the update lets it pull the
+estimate down, has a peak of at most |a| / (g :data:`REACH_UTILISATION`): that is the highest
+truth the shape's error leaves open, the reach U. The reported std of each wheel is raised so that
 its two sigma reach it::
 
     std_w >= (U - mu_w) / 2,    U = min(|a_lp| / (g rho), mu_max)
@@ -43,11 +43,13 @@ from mu_can.estimator.settings import C_MU_MAX, C_RATE_HZ, C_SHAPE_ERROR_SHARE
 from mu_can.estimator.signals import Signal
 from mu_can.vehicle.parameters import GRAVITY_MPS2
 
-REACH_UTILISATION = 0.4
-"""The least share of its peak force at which a tyre's use is taken to bound its peak [1]:
-the share from which :data:`~mu_can.estimator.shape_error.MID_RANGE_RATIO` is sized to hold
-Dugoff's misreading within two sigma. Below it the misreading passes 48 % at 30 %, where the
-update gate (:func:`~mu_can.estimator.excitation.gate_unexcited`) lets little through."""
+REACH_UTILISATION = 1.0 / 3.0
+"""The least share of its peak force at which a tyre's use is taken to bound its peak [1].
+The update gate (:func:`~mu_can.estimator.excitation.gate_unexcited`) lets a tyre inform
+the estimate where it would be near its limit two sigma below it: from the prior,
+0.8 - 2 x 0.25, a tyre at a third of a peak of 0.9. There Dugoff's curve reads 48-51 % low
+at the tyre's own stiffness, and 60 % low with a stiffness configured 30 % above it (at 40 %
+of the peak, 33-37 % and 47-48 %)."""
 REACH_TIME_CONSTANT_S = 0.1
 """Time constant of the low-pass on a_x and a_y that the use is read from [s]: a single
 wild sample moves it by a tenth at 100 Hz, while a sine steer of 0.5 Hz keeps 95 % of its
