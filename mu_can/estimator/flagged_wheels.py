@@ -8,6 +8,21 @@ before the calibration has seen enough free rolling to raise the flag. While its
 unknown the wheel's mu is cut loose from the
 other states and held in the points, as :func:`~mu_can.estimator.excitation.gate_unexcited`
 holds an unexcited wheel's: the update then moves neither its mean nor its std.
+
+Holding a wheel's mu does not hold its force. The model puts at the held wheel's reading the
+force of its mean mu, and every body row (a_x, a_y, the yaw acceleration) sums it with the
+other wheels' forces; what it gets wrong the update lays on the wheels it may move, step
+after step. A reading farther from free rolling than :data:`RADIUS_GAP_MAX` is a wheel
+locking or spinning, whose force (a sliding one, below the peak) the model cannot put
+right at any mu it holds: while such a wheel's gap is not yet judged, no wheel learns from
+the rows (:func:`held_wheels`). Measured on a split road after a climb, where the
+calibration is still young when the slippery side's wheels brake into locking: they were
+held at mu 0.77-0.8 with the force of a locked tyre at that mu, and the grippy side's free
+wheel was driven from 0.8 to 0.05-0.17 (std 0.26, truth 0.9, on one drive): a wheel's
+2-sigma coverage 28-89 % in 14 of the 40 such drives of the quick honesty grid, and 100 %
+in all 40 with the rows held. A smaller gap is as likely a radius, at
+which the model's force is near the truth's, and the other wheels keep learning beside it;
+so do they beside a wheel flagged mismatched, whose reading its learnt factor corrects.
 """
 
 from __future__ import annotations
@@ -33,6 +48,11 @@ from mu_can.vehicle.kernels import (
     U_YAW_RATE,
     free_rolling_speed,
 )
+
+RADIUS_GAP_MAX = 0.2
+"""The largest gap between a wheel's reading and its free rolling that a radius may make
+[1, of free rolling]: a wheel 20 % off rolls on another tyre (the calibration's own bound on
+a single ratio); a reading farther off is the wheel locking or spinning."""
 
 
 @numba.njit(cache=True, nogil=True)
@@ -94,6 +114,32 @@ def isolate_flagged_wheels(
                     covariance[w, i] = 0.0
                     covariance[i, w] = 0.0
     return mask
+
+
+@numba.njit(cache=True, nogil=True)
+def held_wheels(
+    c: NDArray[np.float64],
+    p: NDArray[np.float64],
+    u: NDArray[np.float64],
+    x: NDArray[np.float64],
+    calibration: NDArray[np.float64],
+    flagged: int,
+) -> int:
+    """The wheels to hold in the update's points: all four while some wheel of ``flagged``
+    (:func:`unknown_slip_wheels`) not flagged mismatched reads farther from free rolling than
+    :data:`RADIUS_GAP_MAX` (module docstring), else the flagged ones."""
+    gap = flagged & ~mismatched_wheels(c, calibration)
+    if gap == 0:
+        return flagged
+    vy_index = int(c[C_VY_INDEX])
+    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
+    for w in range(4):
+        if gap & (1 << w):
+            rolling = free_rolling_speed(p, w, u[U_VX], vy, u[U_YAW_RATE],
+                                         u[U_ROAD_WHEEL_ANGLE])
+            if rolling > 0.0 and abs(u[U_WHEEL_SPEED + w] / rolling - 1.0) > RADIUS_GAP_MAX:
+                return 0xF
+    return flagged
 
 
 @numba.njit(cache=True, nogil=True)

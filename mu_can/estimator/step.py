@@ -30,7 +30,11 @@ from mu_can.estimator.conditioning import (
     sign_in_doubt,
 )
 from mu_can.estimator.excitation import assess_update, gate_unexcited
-from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged_wheels
+from mu_can.estimator.flagged_wheels import (
+    held_wheels,
+    hold_flagged_wheels,
+    isolate_flagged_wheels,
+)
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import (
@@ -195,7 +199,8 @@ def estimate_step(
         compiled.redraw(kind, point_parameter, x, covariance, factor, points)
     gate_unexcited(x, covariance, bounds, points, p, u, c, r_cov, window[W_CALIBRATION:],
                    speed[V_VARIANCE], x_eval, mu_jacobian, gated_points)
-    hold_flagged_wheels(flagged, x, gated_points)
+    held = held_wheels(c, p, u, x, window[W_CALIBRATION:], flagged)
+    hold_flagged_wheels(held, x, gated_points)
     measure_points_scaled(gated_points, p, u, normalised, vy_index, y,
                           stiffness[K_SCALES : K_SCALES + S_SIZE])
     if bias_index >= 0:

@@ -22,7 +22,11 @@ from mu_can.estimator.conditioning import (
     sign_in_doubt,
 )
 from mu_can.estimator.excitation import assess_update, gate_unexcited
-from mu_can.estimator.flagged_wheels import hold_flagged_wheels, isolate_flagged_wheels
+from mu_can.estimator.flagged_wheels import (
+    held_wheels,
+    hold_flagged_wheels,
+    isolate_flagged_wheels,
+)
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
@@ -92,7 +96,8 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
         gate_unexcited(f.x, f.P, np.stack([f.lower, f.upper]), f.points, e._p, e._u, e._c, f.R,
                        e._window[W_CALIBRATION:], e._speed[V_VARIANCE], e._x_eval,
                        e._jacobian, gated)
-        hold_flagged_wheels(flagged, f.x, gated)
+        held = held_wheels(e._c, e._p, e._u, f.x, e._window[W_CALIBRATION:], flagged)
+        hold_flagged_wheels(held, f.x, gated)
         measure_points_scaled(gated, e._p, e._u, normalised, e._vy_index, e._y,
                               e.stiffness_factors)
         if e._bias_index >= 0:
