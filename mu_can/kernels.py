@@ -36,7 +36,8 @@ MODES = ("auto", "aot", "jit")
 HASH_FUNCTION = "sources_hash"
 """The extension's function returning :func:`sources_hash` of the sources it was built from."""
 
-SOURCES = ("decoding", "errors.py", "estimator", "filters", "limits.py", "vehicle")
+SOURCES = ("decoding", "errors.py", "estimator", "filters", "limits.py", "table_text.py",
+           "vehicle")
 """The subpackages and modules of mu_can the kernels are compiled from, constants included:
 the build checks that the entry points import nothing else of mu_can (but this module and
 :mod:`mu_can.lazy_numba`)."""
@@ -102,6 +103,8 @@ ENTRY_POINTS: Mapping[str, tuple[str, tuple[Arg, ...]]] = {
         "int64", (("uint8", 1, True), ("int64", 2), ("bool", 2), ("int64", 2), ("uint8", 1),
                   _I1),
     ),
+    # replay's estimate table: a run of steps' times, statuses and rows into text and row ends
+    "mu_can.table_text.format_rows": ("int64", (_I1, _I1, _F2, ("uint8", 1), _I1)),
     # a filter's construction, and discard_learnt's restart
     "mu_can.filters.extended.extended_redraw": _REDRAW,
     "mu_can.filters._sigma_points.redraw_sigma_points": _REDRAW,

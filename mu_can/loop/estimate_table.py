@@ -7,6 +7,8 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from mu_can.table_text import MAX_ROW_BYTES, ROW_VALUES, format_rows
+
 HEADER = (
     "t,mu_fl,mu_fr,mu_rl,mu_rr,std_fl,std_fr,std_rl,std_rr,status,"
     "mu_front,mu_rear,mu_road,std_front,std_rear,std_road,mu_in_use"
@@ -14,9 +16,6 @@ HEADER = (
 # One row: printf-style on the arrays' Python floats, which formats them faster than an
 # f-string does numpy's scalars, to the same text.
 _ROW = "%s" + ",%.5f" * 8 + ",%d" + ",%.5f" * 7 + "\n"
-# The same row from the time's sign, seconds and microseconds (format_time_s's text).
-_SPLIT_TIME_ROW = "%s%d.%06d" + _ROW[2:]
-_ROW_FIELDS = 19
 
 
 def format_time_s(t_ns: int) -> str:
@@ -37,6 +36,9 @@ class EstimateTableWriter:
 
     def __init__(self, stream: TextIO) -> None:
         self._stream = stream
+        # write_rows's text buffer and row ends, grown to the longest run written
+        self._text = np.empty(0, dtype=np.uint8)
+        self._ends = np.empty(0, dtype=np.int64)
         stream.write(HEADER + "\n")
 
     def write(
@@ -57,16 +59,34 @@ class EstimateTableWriter:
                    rows: NDArray[np.float64]) -> None:
         """Append the rows of a run of steps at once, the text :meth:`write` gives each: the
         steps' times ``t_ns`` (n,) [ns], status bits (n,) and ``rows`` (n, 15), the mu, std
-        and levels of each (:data:`~mu_can.estimator.step_runs.ROW_SIZE`)."""
+        and levels of each (:data:`~mu_can.estimator.step_runs.ROW_SIZE`).
+
+        One compiled call formats them (:func:`~mu_can.table_text.format_rows`); the rare
+        row it cannot prove the text of (a value within rounding of a half, NaN, inf, -0.0)
+        is formatted here as :meth:`write` does.
+        """
         n = t_ns.shape[0]
         if n == 0:
             return
-        micros = np.abs(t_ns) // 1000
-        fields = np.empty((n, _ROW_FIELDS), dtype=object)
-        fields[:, 0] = np.where(t_ns < 0, "-", "")
-        fields[:, 1] = micros // 1_000_000
-        fields[:, 2] = micros % 1_000_000
-        fields[:, 3:11] = rows[:, :8]
-        fields[:, 11] = status
-        fields[:, 12:] = rows[:, 8:]
-        self._stream.write((_SPLIT_TIME_ROW * n) % tuple(fields.ravel().tolist()))
+        if self._text.shape[0] < n * MAX_ROW_BYTES:
+            self._text = np.empty(n * MAX_ROW_BYTES, dtype=np.uint8)
+            self._ends = np.empty(n, dtype=np.int64)
+        text, ends = self._text, self._ends[:n]
+        unsure = format_rows(t_ns, status, rows, text, ends)
+        if unsure < 0:
+            raise ValueError(f"rows of {n} steps: expected {n} statuses and ({n}, "
+                             f"{ROW_VALUES}) values, got {status.shape} and {rows.shape}")
+        if unsure == 0:
+            self._stream.write(str(text[: ends[-1]], "ascii"))
+            return
+        # a row left to Python ends where it starts; the written text around it is kept
+        pieces = []
+        start = 0
+        for i in np.flatnonzero(ends == np.concatenate(([0], ends[:-1]))).tolist():
+            pieces.append(str(text[start : ends[i]], "ascii"))
+            row = rows[i].tolist()
+            pieces.append(_ROW % (format_time_s(int(t_ns[i])), *row[:8], int(status[i]),
+                                  *row[8:]))
+            start = ends[i]
+        pieces.append(str(text[start : ends[-1]], "ascii"))
+        self._stream.write("".join(pieces))
