@@ -44,6 +44,7 @@ MAX_ROW_BYTES = (_MAX_TIME_BYTES + ROW_VALUES * _MAX_VALUE_BYTES + _MAX_STATUS_B
 """The longest row :func:`format_rows` writes, its 16 commas and newline included [bytes]."""
 
 _MINUS, _DOT, _COMMA, _NEWLINE, _ZERO = 45, 46, 44, 10, 48
+_TEN = np.uint64(10)
 _STATUS_COLUMN = 8  # the status's place among the values: after the 8 mu and std
 
 
@@ -51,15 +52,18 @@ _STATUS_COLUMN = 8  # the status's place among the values: after the 8 mu and st
 def _put_digits(out: NDArray[np.uint8], at: int, value: int, width: int) -> int:
     """Write the decimal digits of ``value`` >= 0 at ``out[at]``, zero-padded to ``width``;
     return the position after them."""
+    # unsigned: numba's int64 // and % round towards -inf as Python's do, and their sign
+    # fix-ups cost about 30% of a row's formatting
+    digits = np.uint64(value)
     n = 1
-    probe = value
-    while probe >= 10:
-        probe //= 10
+    probe = digits
+    while probe >= _TEN:
+        probe //= _TEN
         n += 1
     n = max(n, width)
     for i in range(n - 1, -1, -1):
-        out[at + i] = _ZERO + value % 10
-        value //= 10
+        out[at + i] = _ZERO + np.uint8(digits % _TEN)
+        digits //= _TEN
     return at + n
 
 
@@ -81,7 +85,8 @@ def _put_value(out: NDArray[np.uint8], at: int, x: float) -> int:
         at += 1
     at = _put_digits(out, at, units // 100000, 1)
     out[at] = _DOT
-    return _put_digits(out, at + 1, units % 100000, _SCALE_DIGITS)
+    at = _put_digits(out, at + 1, units % 100000, _SCALE_DIGITS)
+    return at
 
 
 @numba.njit(cache=True, nogil=True)

@@ -66,10 +66,10 @@ def _tables(steps: list[tuple[int, int, list[float]]]) -> tuple[str, str]:
     table = EstimateTableWriter(one_by_one)
     for t_ns, status, row in steps:
         table.write(t_ns, np.array(row[:4]), np.array(row[4:8]), status, np.array(row[8:]))
-    t_ns = np.array([step[0] for step in steps], dtype=np.int64)
-    status = np.array([step[1] for step in steps], dtype=np.int64)
-    EstimateTableWriter(at_once).write_rows(t_ns, status,
-                                            np.array([step[2] for step in steps]))
+    t_column, status_column, value_rows = zip(*steps, strict=True)
+    EstimateTableWriter(at_once).write_rows(np.array(t_column, dtype=np.int64),
+                                            np.array(status_column, dtype=np.int64),
+                                            np.array(value_rows))
     return one_by_one.getvalue(), at_once.getvalue()
 
 

@@ -71,11 +71,12 @@ class EstimateTableWriter:
         if self._text.shape[0] < n * MAX_ROW_BYTES:
             self._text = np.empty(n * MAX_ROW_BYTES, dtype=np.uint8)
             self._ends = np.empty(n, dtype=np.int64)
-        text, ends = self._text, self._ends[:n]
-        unsure = format_rows(t_ns, status, rows, text, ends)
+        ends = self._ends[:n]
+        unsure = format_rows(t_ns, status, rows, self._text, ends)
         if unsure < 0:
             raise ValueError(f"rows of {n} steps: expected {n} statuses and ({n}, "
                              f"{ROW_VALUES}) values, got {status.shape} and {rows.shape}")
+        text = self._text.data
         if unsure == 0:
             self._stream.write(str(text[: ends[-1]], "ascii"))
             return
