@@ -10,8 +10,9 @@ It only writes a row where it can prove the text of the Python path (``"%.5f" % 
 rounds the double's exact binary value correctly, halves to even): it rounds the scaled
 value ``x * 1e5`` to the nearest integer, right unless the exact product lies within the
 multiplication's rounding error of a half. A row with a value near a half, a NaN, an
-infinity, a -0.0, a magnitude of 2**52 / 1e5 (about 4.5e10) or more, or the one time or
-status an int64 cannot negate, is left for the caller to format in Python.
+infinity, a -0.0, a magnitude of 2**51 / 1e5 (about 2.3e10) or more (where every fraction
+is that near a half), or the one time or status an int64 cannot negate, is left for the
+caller to format in Python.
 """
 
 from __future__ import annotations
