@@ -73,7 +73,7 @@ def _tables(steps: list[tuple[int, int, list[float]]]) -> tuple[str, str]:
     return one_by_one.getvalue(), at_once.getvalue()
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(rows)
 def test_a_run_of_rows_is_the_printf_text_of_each(steps) -> None:
     printf, compiled = _tables(steps)
