@@ -38,6 +38,7 @@ from mu_can.estimator.flagged_wheels import (
 )
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
+from mu_can.estimator.radius_slip import discount_radius_slip, restore_readings
 from mu_can.estimator.settings import (
     C_BIAS_INDEX,
     C_DIVERGENCE_GAIN,
@@ -167,7 +168,9 @@ def estimate_step(
     ``gated_points``, the shape of its points, the model is evaluated at
     (:func:`~mu_can.estimator.excitation.gate_unexcited`: a wheel whose slips' worst case
     leaves it uninformed learns nothing from the step's measurements; nor does a wheel
-    flagged WHEEL_RADIUS_MISMATCH, :mod:`~mu_can.estimator.flagged_wheels`); the last,
+    flagged WHEEL_RADIUS_MISMATCH, :mod:`~mu_can.estimator.flagged_wheels`), with each
+    wheel's slip that its unlearnt radius could make taken off the readings it sees
+    (:mod:`~mu_can.estimator.radius_slip`); the last,
     ``shape_reach``, the state of the highest truth the shape's misreading leaves open
     (:mod:`~mu_can.estimator.shape_reach`), held from step to step. ``flags`` are
     the step's status bits; ``nis`` and ``log_likelihood`` (:func:`known_speed_log_likelihood`)
@@ -209,8 +212,10 @@ def estimate_step(
                    speed[V_VARIANCE], x_eval, mu_jacobian, gated_points)
     held = held_wheels(c, p, u, x, window[W_CALIBRATION:], flagged)
     hold_flagged_wheels(held, x, gated_points)
+    readings = discount_radius_slip(c, p, u, x, std, z[0], window[W_CALIBRATION:])
     measure_points_scaled(gated_points, p, u, normalised, vy_index, y,
                           stiffness[K_SCALES : K_SCALES + S_SIZE])
+    restore_readings(u, readings)
     if bias_index >= 0:
         add_accel_bias(gated_points, bias_index, y)
     nis, updated = compiled.update(kind, point_parameter, x, covariance, points, y, z, r_cov,

@@ -29,6 +29,7 @@ from mu_can.estimator.flagged_wheels import (
 )
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
+from mu_can.estimator.radius_slip import discount_radius_slip, restore_readings
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
 from mu_can.estimator.shape_error import hold_shape_floor, report_shape_bias
 from mu_can.estimator.shape_reach import hold_shape_reach, report_shape_reach
@@ -100,8 +101,11 @@ def reference_step(e: MuEstimator, t_ns: int, signals: NDArray[np.float64]) -> i
                        e._jacobian, gated)
         held = held_wheels(e._c, e._p, e._u, f.x, e._window[W_CALIBRATION:], flagged)
         hold_flagged_wheels(held, f.x, gated)
+        readings = discount_radius_slip(e._c, e._p, e._u, f.x, e.std, e._z[0],
+                                        e._window[W_CALIBRATION:])
         measure_points_scaled(gated, e._p, e._u, normalised, e._vy_index, e._y,
                               e.stiffness_factors)
+        restore_readings(e._u, readings)
         if e._bias_index >= 0:
             add_accel_bias(gated, e._bias_index, e._y)
         try:
