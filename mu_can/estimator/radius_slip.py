@@ -6,22 +6,17 @@ variance enters R as white noise
 (:func:`~mu_can.estimator.wheel_calibration.add_calibration_uncertainty`), so the same
 residue is counted afresh at every step and adds up to certainty, and the update gate
 (:func:`~mu_can.estimator.excitation.gate_unexcited`) passes a wheel that its slip angle
-informs with its reading as it is. Measured on an all-wheel-drive car that starts on a 6 %
-climb, where no axle rolls freely and nothing is calibrated for the first 15 s: the two
-wheels 0.5 and 1 % small read 1.2 and 2.1 % of slip, passed the gate on their slip angle at
-0.2-0.3 g, and the model, putting a drive force nobody applied at their reading, drove their
-mu from 0.8 to 0.06-0.2 at std 0.21-0.25, truth 0.9: 88 % 2-sigma coverage on both.
+informs with its reading as it is: a radius 1 % small then reads as a drive force nobody
+applied, which only a saturated tyre explains, and the wheel's mu collapses.
 
 While a wheel's factor is not yet learnt (its variance above the prior's over
 ``CONVERGED_SHARE`` squared), the model is therefore evaluated with its reading moved
 toward the speed its expected slip gives it (the drive slip the measured a_x asks of it:
 on a climb that slip is force, not radius) by two sigma of what its calibration leaves open
 of its slip (:func:`~mu_can.estimator.wheel_calibration.slip_variance`), as the gate judges
-it: only slip beyond what a radius could make reads as force. So measured, those wheels
-kept 100 % coverage, and no cell of the quick honesty grid lost coverage. Moved toward free
-rolling instead, a climb's real drive slip went unmodelled too; moved by learnt factors as
-well, the grippy side's braking wheels of split-mu drives lost a third of their slip's force
-(coverage 50-68 % on three of those drives). A learnt factor's reading is left as it is.
+it: only slip beyond what a radius could make reads as force. The target is the expected
+slip, not free rolling, so that a climb's real drive slip stays modelled; a learnt factor's
+reading is left as it is, so that a braking wheel keeps its slip's force.
 """
 
 from __future__ import annotations

@@ -5,11 +5,8 @@ Below the limit Dugoff's curve reads a Magic Formula tyre's mu low
 30 %. The share is of the true mu, but :func:`~mu_can.estimator.shape_error.report_shape_bias`
 can size it only at the estimate (or the excitation's reference, which follows the estimate
 down): once the estimate has fallen by the error, the reported std is a share of the fallen
-estimate, and its two sigma no longer reach the truth. Measured on the bench's all-wheel-drive
-car, winter tyre, paper_dry drive, production sensors, flat road, stiffnesses configured
-+30 %/-30 %: at 0.35-0.45 g of use on a road of 0.9, every wheel's estimate fell to 0.38-0.52
-with a std of 0.14-0.18 (2-sigma coverage 82-94 % per wheel); on the same drive on a 6 % climb
-the right wheels, 0.5 % and 1 % small and not yet calibrated, fell to 0.06-0.25 at 0.2-0.3 g.
+estimate, and its two sigma no longer reach the truth (an all-wheel-drive car at 0.35-0.45 g
+on a road of 0.9 read 0.38-0.52 with a std of 0.14-0.18).
 
 What the measurements do bound is the use: the accelerometer's specific force is the tyres'
 force over the mass, |a| / g their load-weighted friction in use. A tyre that works at
