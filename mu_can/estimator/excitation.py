@@ -17,14 +17,14 @@ from mu_can.estimator.settings import (
     C_WHEEL_SPEED_VAR,
 )
 from mu_can.estimator.status import Status
-from mu_can.estimator.wheel_calibration import slip_variance
+from mu_can.estimator.wheel_calibration import (
+    pull_reading,
+    restore_readings,
+    rolling_speed_at_step,
+    slip_variance,
+)
 from mu_can.vehicle.kernels import (
-    U_ROAD_WHEEL_ANGLE,
-    U_VX,
-    U_VY,
     U_WHEEL_SPEED,
-    U_YAW_RATE,
-    free_rolling_speed,
     mu_sensitivity,
 )
 
@@ -35,9 +35,10 @@ _NOT_EXCITED = (
     int(Status.NOT_EXCITED_RR),
 )
 _AT_BOUND = int(Status.AT_BOUND)
-# A slip ratio within this many sigma of free rolling is taken as no evidence of a force; the
-# update's information is judged this many sigma below the estimate.
-_SLIP_SIGMA = 2.0
+SLIP_SIGMA = 2.0
+"""A slip ratio within this many sigma of what the wheel's calibration and the speeds leave
+open is taken as no evidence of a force; the update's information is judged this many sigma
+below the estimate."""
 # The update gate's information floor, as a share of the excitation's: evidence that would
 # take a hundred times as long to bring the std to ``excitation_std`` still informs (it adds
 # up over a drive), none at all does not.
@@ -146,25 +147,20 @@ def gate_unexcited(
     as excitation (:data:`_GATE_SHARE`), keeps its evidence: a wheel locking on ice, a slip
     angle at the limit.
     """
-    vx = u[U_VX]
     vy_index = int(c[C_VY_INDEX])
-    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     for i in range(x.shape[0]):
         x_eval[i] = x[i]
     for w in range(4):
-        x_eval[w] = max(x[w] - _SLIP_SIGMA * math.sqrt(covariance[w, w]), bounds[0, w])
+        x_eval[w] = max(x[w] - SLIP_SIGMA * math.sqrt(covariance[w, w]), bounds[0, w])
     readings = (u[U_WHEEL_SPEED], u[U_WHEEL_SPEED + 1], u[U_WHEEL_SPEED + 2],
                 u[U_WHEEL_SPEED + 3])
     for w in range(4):
-        rolling = free_rolling_speed(p, w, vx, vy, u[U_YAW_RATE], u[U_ROAD_WHEEL_ANGLE])
+        rolling = rolling_speed_at_step(c, p, u, x, w)
         variance = (slip_variance(c, calibration, w)
                     + (c[C_WHEEL_SPEED_VAR] + speed_variance) / (rolling * rolling))
-        margin = _SLIP_SIGMA * math.sqrt(variance) * rolling
-        excess = readings[w] - rolling
-        u[U_WHEEL_SPEED + w] = rolling + math.copysign(max(abs(excess) - margin, 0.0), excess)
+        pull_reading(u, w, rolling, SLIP_SIGMA * math.sqrt(variance) * rolling)
     mu_sensitivity(x_eval, p, u, c[C_NORMALISED] != 0.0, vy_index, jacobian)
-    for w in range(4):
-        u[U_WHEEL_SPEED + w] = readings[w]
+    restore_readings(u, readings)
     flags = not_excited_flags(jacobian, r_cov, _GATE_SHARE * c[C_INFORMATION_MIN])
     for k in range(points.shape[0]):
         for i in range(points.shape[1]):

@@ -15,12 +15,10 @@ other wheels' forces; what it gets wrong the update lays on the wheels it may mo
 after step. A reading farther from free rolling than :data:`RADIUS_GAP_MAX` is a wheel
 locking or spinning, whose force (a sliding one, below the peak) the model cannot put
 right at any mu it holds: while such a wheel's gap is not yet judged, no wheel learns from
-the rows (:func:`held_wheels`). Measured on a split road after a climb, where the
-calibration is still young when the slippery side's wheels brake into locking: they were
-held at mu 0.77-0.8 with the force of a locked tyre at that mu, and the grippy side's free
-wheel was driven from 0.8 to 0.05-0.17 (std 0.26, truth 0.9, on one drive): a wheel's
-2-sigma coverage 28-89 % in 14 of the 40 such drives of the quick honesty grid, and 100 %
-in all 40 with the rows held. A smaller gap is as likely a radius, at
+the rows (:func:`held_wheels`): on a split road after a climb, where the calibration is
+still young when the slippery side's wheels brake into locking, holding only those wheels
+at their mu leaves the force of a locked tyre at that mu in the rows, and the update drives
+the grippy side's free wheels down by what is missing. A smaller gap is as likely a radius, at
 which the model's force is near the truth's, and the other wheels keep learning beside it;
 so do they beside a wheel flagged mismatched, whose reading its learnt factor corrects.
 """
@@ -33,20 +31,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.estimator.settings import C_RADIUS_VAR, C_VY_INDEX
+from mu_can.estimator.settings import C_RADIUS_VAR
 from mu_can.estimator.wheel_calibration import (
     CONVERGED_SHARE,
     K_VARIANCE,
     MISMATCH_SIGMA,
     mismatched_wheels,
+    rolling_speed_at_step,
 )
 from mu_can.vehicle.kernels import (
-    U_ROAD_WHEEL_ANGLE,
-    U_VX,
-    U_VY,
     U_WHEEL_SPEED,
-    U_YAW_RATE,
-    free_rolling_speed,
 )
 
 RADIUS_GAP_MAX = 0.2
@@ -74,14 +68,11 @@ def unknown_slip_wheels(
     prior = c[C_RADIUS_VAR]
     if prior == 0.0:
         return mask
-    vx = u[U_VX]
-    vy_index = int(c[C_VY_INDEX])
-    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     limit = MISMATCH_SIGMA * math.sqrt(prior)
     for w in range(4):
         if calibration[K_VARIANCE + w] <= prior / CONVERGED_SHARE**2:
             continue
-        rolling = free_rolling_speed(p, w, vx, vy, u[U_YAW_RATE], u[U_ROAD_WHEEL_ANGLE])
+        rolling = rolling_speed_at_step(c, p, u, x, w)
         if rolling > 0.0 and abs(u[U_WHEEL_SPEED + w] / rolling - 1.0) > limit:
             mask |= 1 << w
     return mask
@@ -131,12 +122,9 @@ def held_wheels(
     gap = flagged & ~mismatched_wheels(c, calibration)
     if gap == 0:
         return flagged
-    vy_index = int(c[C_VY_INDEX])
-    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     for w in range(4):
         if gap & (1 << w):
-            rolling = free_rolling_speed(p, w, u[U_VX], vy, u[U_YAW_RATE],
-                                         u[U_ROAD_WHEEL_ANGLE])
+            rolling = rolling_speed_at_step(c, p, u, x, w)
             if rolling > 0.0 and abs(u[U_WHEEL_SPEED + w] / rolling - 1.0) > RADIUS_GAP_MAX:
                 return 0xF
     return flagged

@@ -179,8 +179,7 @@ class MuEstimator:
             )
         self._p0 = np.diag(p0_diag)
         self._x0 = x0
-        self._shape_known = tyre.has_curves
-        self.filter = self._make_filter(x0, self._p0, lower, upper, p0_diag)
+        self.filter = self._make_filter(x0, self._p0, lower, upper, p0_diag, tyre.has_curves)
         self._y = np.zeros((self.filter.n_points, 3))
         # the filter's points with the wheels not excited at their reference held there
         self._gated_points = np.zeros_like(self.filter.points)
@@ -245,20 +244,19 @@ class MuEstimator:
         lower: NDArray[np.float64],
         upper: NDArray[np.float64],
         variance_cap: NDArray[np.float64],
+        shape_known: bool,
     ) -> Filter:
         s = self.settings
         q = np.eye(x0.shape[0]) * 1e-12
         r = np.eye(3)
         if s.method == "ckf":
             # h at the mean where the force shape is the tyre's own. On Dugoff's shape the
-            # points' mean stays: Dugoff reads mu low below the limit (by 20-50 % from 30 to
-            # 50 % of the peak force, shape_error), an error the filter's gain is not told
-            # of, and the mean's term against the concave force near the limit offsets it;
-            # with h at the mean, 61 of the quick honesty grid's 320 cells lost a goal
-            # (wheels and axles below the friction in use, coverage) and one gained one.
+            # points' mean stays: Dugoff reads mu low below the limit (shape_error), an error
+            # the filter's gain is not told of, and the mean's term against the concave force
+            # near the limit offsets it (docs/accuracy.md).
             return CubatureKalmanFilter(
                 x0, p0, q, r, lower=lower, upper=upper, variance_cap=variance_cap,
-                predict_at_mean=self._shape_known,
+                predict_at_mean=shape_known,
             )
         if s.method == "ukf":
             return UnscentedKalmanFilter(

@@ -27,24 +27,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can import lazy_numba as numba
-from mu_can.estimator.settings import C_RADIUS_VAR, C_VY_INDEX
+from mu_can.estimator.excitation import SLIP_SIGMA
+from mu_can.estimator.settings import C_RADIUS_VAR
 from mu_can.estimator.wheel_calibration import (
     CONVERGED_SHARE,
     K_VARIANCE,
     expected_slip,
+    pull_reading,
+    rolling_speed_at_step,
     slip_variance,
 )
-from mu_can.vehicle.kernels import (
-    U_ROAD_WHEEL_ANGLE,
-    U_VX,
-    U_VY,
-    U_WHEEL_SPEED,
-    U_YAW_RATE,
-    free_rolling_speed,
-)
-
-RADIUS_SLIP_SIGMA = 2.0
-"""How many sigma of a wheel's calibration its reading is moved toward its expected slip by."""
+from mu_can.vehicle.kernels import U_VX, U_WHEEL_SPEED
 
 
 @numba.njit(cache=True, nogil=True)
@@ -58,8 +51,9 @@ def discount_radius_slip(
     calibration: NDArray[np.float64],
 ) -> tuple[float, float, float, float]:
     """Move each wheel's reading in ``u`` toward the speed its expected slip gives it by
-    :data:`RADIUS_SLIP_SIGMA` sigma of its calibration's slip (no farther); returns the
-    readings as they were, for :func:`restore_readings`.
+    :data:`~mu_can.estimator.excitation.SLIP_SIGMA` sigma of its calibration's slip (no
+    farther); returns the readings as they were, for
+    :func:`~mu_can.estimator.wheel_calibration.restore_readings`.
 
     The expected slip is the one the accelerometer's ``ax_mps2`` asks of the wheel at the
     estimate ``x`` (std ``mu_std``, :func:`~mu_can.estimator.wheel_calibration.expected_slip`):
@@ -67,22 +61,12 @@ def discount_radius_slip(
     """
     readings = (u[U_WHEEL_SPEED], u[U_WHEEL_SPEED + 1], u[U_WHEEL_SPEED + 2],
                 u[U_WHEEL_SPEED + 3])
-    vy_index = int(c[C_VY_INDEX])
-    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
     converged = c[C_RADIUS_VAR] / CONVERGED_SHARE**2
     for w in range(4):
         if calibration[K_VARIANCE + w] <= converged:
             continue
-        rolling = free_rolling_speed(p, w, u[U_VX], vy, u[U_YAW_RATE], u[U_ROAD_WHEEL_ANGLE])
+        rolling = rolling_speed_at_step(c, p, u, x, w)
         expected = rolling * (1.0 + expected_slip(c, p, x, mu_std, w, ax_mps2, u[U_VX]))
-        margin = RADIUS_SLIP_SIGMA * math.sqrt(slip_variance(c, calibration, w)) * abs(rolling)
-        excess = readings[w] - expected
-        u[U_WHEEL_SPEED + w] = expected + math.copysign(max(abs(excess) - margin, 0.0), excess)
+        margin = SLIP_SIGMA * math.sqrt(slip_variance(c, calibration, w)) * abs(rolling)
+        pull_reading(u, w, expected, margin)
     return readings
-
-
-@numba.njit(cache=True, nogil=True)
-def restore_readings(u: NDArray[np.float64], readings: tuple[float, float, float, float]) -> None:
-    """Put the wheel readings :func:`discount_radius_slip` returned back into ``u``."""
-    for w in range(4):
-        u[U_WHEEL_SPEED + w] = readings[w]

@@ -38,7 +38,7 @@ from mu_can.estimator.flagged_wheels import (
 )
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
-from mu_can.estimator.radius_slip import discount_radius_slip, restore_readings
+from mu_can.estimator.radius_slip import discount_radius_slip
 from mu_can.estimator.settings import (
     C_BIAS_INDEX,
     C_DIVERGENCE_GAIN,
@@ -51,6 +51,7 @@ from mu_can.estimator.shape_reach import hold_shape_reach, report_shape_reach
 from mu_can.estimator.status import NO_UPDATE, NOT_EXCITED_ANY, Status
 from mu_can.estimator.stiffness import K_SCALES, add_stiffness_uncertainty, learn_stiffness
 from mu_can.estimator.vehicle_speed import V_VARIANCE
+from mu_can.estimator.wheel_calibration import restore_readings
 from mu_can.filters import compiled
 from mu_can.filters._kernels import ROW_WHITENED, SLICE_PYY_FACTOR
 from mu_can.filters.linalg import solve_lower_inplace

@@ -35,11 +35,20 @@ from mu_can.estimator.settings import (
     C_RADIUS_VAR,
     C_RATE_HZ,
     C_SPEED_SCALE_VAR,
+    C_VY_INDEX,
 )
 from mu_can.estimator.signals import Signal
 from mu_can.estimator.status import Status
 from mu_can.estimator.vehicle_speed import slip_stiffness_per_load, wheel_reference_speed
-from mu_can.vehicle.kernels import U_WHEEL_SPEED, measure_points
+from mu_can.vehicle.kernels import (
+    U_ROAD_WHEEL_ANGLE,
+    U_VX,
+    U_VY,
+    U_WHEEL_SPEED,
+    U_YAW_RATE,
+    free_rolling_speed,
+    measure_points,
+)
 from mu_can.vehicle.parameters import (
     GRAVITY_MPS2,
     P_CG_TO_FRONT,
@@ -218,8 +227,7 @@ def learn_calibration(
     against their mean only: their left/right split is learnt, the axles' common parts
     (a quarter of the prior variance each) and the speed signal's scale are not. Nor is the
     driven axle's split: an open differential drives both wheels with one torque, and on a
-    split-mu climb the slippery side's slip reads as a radius (a wheel's coverage fell to
-    28 % on those drives).
+    split-mu climb the slippery side's slip would read as a radius.
     """
     if climbing:
         front = 0.5 * (
@@ -282,6 +290,32 @@ def _implied_speed(
     """The CG's v_x that ``wheel`` implies, its expected slip taken off [m/s]."""
     along = wheel_reference_speed(p, wheel, centre[wheel], yaw_rate_radps, vy_mps, centre[_DELTA])
     return along / (1.0 + expected_slip(c, p, mu, mu_std, wheel, ax_mps2, vx_mps))
+
+
+@numba.njit(cache=True, nogil=True)
+def rolling_speed_at_step(
+    c: NDArray[np.float64], p: NDArray[np.float64], u: NDArray[np.float64],
+    x: NDArray[np.float64], wheel: int,
+) -> float:
+    """The speed ``wheel`` reads when rolling freely at the step's inputs ``u`` and the
+    estimate's v_y (the signal's where v_y is not a state) [m/s]."""
+    vy_index = int(c[C_VY_INDEX])
+    vy = x[vy_index] if vy_index >= 0 else u[U_VY]
+    return free_rolling_speed(p, wheel, u[U_VX], vy, u[U_YAW_RATE], u[U_ROAD_WHEEL_ANGLE])
+
+
+@numba.njit(cache=True, nogil=True)
+def pull_reading(u: NDArray[np.float64], wheel: int, target: float, margin: float) -> None:
+    """Move ``wheel``'s reading in ``u`` toward ``target`` by ``margin``, no farther."""
+    excess = u[U_WHEEL_SPEED + wheel] - target
+    u[U_WHEEL_SPEED + wheel] = target + math.copysign(max(abs(excess) - margin, 0.0), excess)
+
+
+@numba.njit(cache=True, nogil=True)
+def restore_readings(u: NDArray[np.float64], readings: tuple[float, float, float, float]) -> None:
+    """Put the four wheel readings ``readings`` back into ``u``."""
+    for w in range(4):
+        u[U_WHEEL_SPEED + w] = readings[w]
 
 
 @numba.njit(cache=True, nogil=True)

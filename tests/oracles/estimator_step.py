@@ -29,7 +29,7 @@ from mu_can.estimator.flagged_wheels import (
 )
 from mu_can.estimator.floor import hold_above_floor, mu_in_use
 from mu_can.estimator.levels import write_levels
-from mu_can.estimator.radius_slip import discount_radius_slip, restore_readings
+from mu_can.estimator.radius_slip import discount_radius_slip
 from mu_can.estimator.settings import C_DIVERGENCE_GAIN, C_DIVERGENCE_NIS_LIMIT
 from mu_can.estimator.shape_error import hold_shape_floor, report_shape_bias
 from mu_can.estimator.shape_reach import hold_shape_reach, report_shape_reach
@@ -42,6 +42,7 @@ from mu_can.estimator.status import (
 )
 from mu_can.estimator.stiffness import add_stiffness_uncertainty, learn_stiffness
 from mu_can.estimator.vehicle_speed import V_VARIANCE
+from mu_can.estimator.wheel_calibration import restore_readings
 from mu_can.vehicle.kernels import measure_points_scaled
 
 
