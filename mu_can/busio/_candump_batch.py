@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Iterator, Sequence
 from functools import lru_cache
-from itertools import compress, repeat
+from itertools import compress
 from operator import itemgetter
 from typing import NamedTuple, cast
 
@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mu_can.busio._candump_lines import MAX_DATA_CHARS, IdCache
-from mu_can.busio.frames import Frame, FrameKey
+from mu_can.busio.frames import Frame, FrameKey, frames_from_columns
 
 _DIRECTIONS = frozenset({"R", "T", "r", "t"})
 
@@ -136,9 +136,8 @@ def decode_clean_chunk(
     # Not zip(*selected): that makes an iterator per frame, which the garbage collector tracks.
     arbitration_ids = map(itemgetter(0), selected)
     extended = map(itemgetter(1), selected)
-    no = repeat(False)
-    rows = zip(t_ns, arbitration_ids, extended, payloads, no, no, no, channels, strict=False)
-    return CleanChunk(map(tuple.__new__, repeat(Frame), rows), n_unused)
+    return CleanChunk(frames_from_columns(t_ns, arbitration_ids, extended, payloads, channels),
+                      n_unused)
 
 
 def sparse_search(wanted: frozenset[FrameKey]) -> re.Pattern[str]:
@@ -146,11 +145,11 @@ def sparse_search(wanted: frozenset[FrameKey]) -> re.Pattern[str]:
     in either case.
 
     One regular expression for all IDs scans the text once, where a ``str.find`` per ID and
-    case scans it once each: five to six times slower, for 3 IDs as for 16. It also finds
-    :data:`_ERROR_FRAME_ID`, which a chunk must not hold, in the same scan: a quarter less
-    time than the two scans. No match of one hides one of the other: both open with a space
-    and hold none after it, and an ID text is followed by ``#`` where ``20000`` has a digit
-    (no CAN ID's text opens with ``20000`` and has more than three digits).
+    case scans it once each. It also finds :data:`_ERROR_FRAME_ID`, which a chunk must not
+    hold, in the same scan rather than a second one. No match of one hides one of the other:
+    both open with a space and hold none after it, and an ID text is followed by ``#`` where
+    ``20000`` has a digit (no CAN ID's text opens with ``20000`` and has more than three
+    digits).
     """
     texts = sorted({f"{can_id:08X}" if extended else f"{can_id:03X}"
                     for can_id, extended in wanted})

@@ -66,6 +66,13 @@ _MAX_RETRIES = 8
 Source = str | os.PathLike[str] | TextIO
 
 
+def _count_chunk(summary: LogSummary, n_lines: int, n_unused: int) -> None:
+    """Count a chunk read whole: its lines, its frames, and those of IDs not wanted."""
+    summary.records += n_lines
+    summary.frames += n_lines - n_unused
+    summary.add_bulk(UNUSED, n_unused)
+
+
 def _chunk_runs(
     text: str,
     n_lines: int,
@@ -85,18 +92,14 @@ def _chunk_runs(
     if search is not None:
         sparse = decode_sparse_chunk(text, n_lines, search, classifier.ids, classifier.resolve_id)
         if sparse is not None:
-            summary.records += n_lines
-            summary.frames += n_lines - sparse.n_unused
-            summary.add_bulk(UNUSED, sparse.n_unused)
+            _count_chunk(summary, n_lines, sparse.n_unused)
             yield sparse.frames
             return
     while n_lines:
         careful = retries[0] < _MAX_RETRIES
         result = decode_clean_chunk(text, n_lines, classifier.ids, classifier.resolve_id, careful)
         if isinstance(result, CleanChunk):
-            summary.records += n_lines
-            summary.frames += n_lines - result.n_unused
-            summary.add_bulk(UNUSED, result.n_unused)
+            _count_chunk(summary, n_lines, result.n_unused)
             yield result.frames
             return
         retries[0] -= 1
@@ -177,10 +180,7 @@ def _frame_runs(
                                                             classifier.resolve_id)
             if scanned is not None:
                 batch, n_lines = scanned
-                n_frames = batch.t_ns.shape[0]
-                summary.records += n_lines
-                summary.frames += n_frames
-                summary.add_bulk(UNUSED, n_lines - n_frames)
+                _count_chunk(summary, n_lines, n_lines - batch.t_ns.shape[0])
                 yield batch
             else:
                 n_lines = text.count("\n")

@@ -51,6 +51,16 @@ class Frame(NamedTuple):
     channel: str
 
 
+def frames_from_columns(t_ns: Iterable[int], arbitration_ids: Iterable[int],
+                        extended: Iterable[bool], payloads: Iterable[bytes],
+                        channels: Iterable[str]) -> Iterator[Frame]:
+    """Classic data frames (not remote, error or FD) from their columns, as ``Frame`` tuples."""
+    no = repeat(False)
+    rows = zip(t_ns, arbitration_ids, extended, payloads, no, no, no, channels, strict=False)
+    # Built without NamedTuple.__new__, a Python-level call per frame.
+    return map(tuple.__new__, repeat(Frame), rows)
+
+
 class FrameBatch(NamedTuple):
     """Classic data frames of a log held column-wise, in file order: what the candump reader's
     compiled scan found in a chunk, for a consumer that takes them as arrays.
@@ -87,11 +97,8 @@ class FrameBatch(NamedTuple):
         payloads = map(blob.__getitem__, map(slice, self.data_start.tolist(),
                                              self.data_stop.tolist()))
         channels = repeat(self.channels) if isinstance(self.channels, str) else self.channels
-        no = repeat(False)
-        rows = zip(self.t_ns.tolist(), ids.tolist(), extended.tolist(), payloads, no, no, no,
-                   channels, strict=False)
-        # Built without NamedTuple.__new__, a Python-level call: twice as slow.
-        return map(tuple.__new__, repeat(Frame), rows)
+        return frames_from_columns(self.t_ns.tolist(), ids.tolist(), extended.tolist(),
+                                   payloads, channels)
 
 
 def check_frame_keys(wanted_ids: Iterable[FrameKey]) -> frozenset[FrameKey]:

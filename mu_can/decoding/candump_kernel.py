@@ -2,7 +2,7 @@
 
 The candump reader (:mod:`mu_can.busio.candump`) searches each chunk of a log for the
 `` ID#`` of the wanted IDs when they are few, and decodes only the lines found. Done with a
-regular expression and column-wise Python, that costs about 0.35 us a line of the log; this
+regular expression and column-wise Python, that is several Python operations a line; this
 kernel does the search and the decoding of the found lines in one pass over the chunk's bytes.
 It lives among the compiled sources (:data:`mu_can.kernels.SOURCES`) so that the build
 compiles it ahead of time with the other kernels.

@@ -30,6 +30,7 @@ import math
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,7 +42,7 @@ from mu_can.decoding.bindings import SignalBinding
 from mu_can.decoding.compiled_fields import field_table, store_fields
 from mu_can.decoding.errors import BindingError, E2EConfigError, UnitError
 from mu_can.decoding.extraction import bit_field, extract, frame_fields
-from mu_can.decoding.frame_runs import RunMessage, RunTables, decode_frames
+from mu_can.decoding.frame_runs import RunMessage, RunTables, decode_frames, fresh_inputs
 from mu_can.decoding.layout import Layout, MessageLayout, SignalLayout
 from mu_can.estimator.signals import N_SIGNALS, REQUIRED_SIGNALS, Signal
 
@@ -359,7 +360,7 @@ class SignalDecoder:
                         for frame in (*self._standard.values(), *self._extended.values())]
             if not messages or None in messages:
                 return None
-            self._runs = RunTables([m for m in messages if m is not None])
+            self._runs = RunTables(cast("list[RunMessage]", messages))
         return self._runs
 
     def decode_run(
@@ -469,12 +470,9 @@ def _fresh_inputs(
 ) -> int:
     """The latest values no older than their timeouts into ``out`` (NaN otherwise); the mask
     of required slots left NaN."""
+    fresh_inputs(t_ns, values, stamps_ns, timeout_ns, out)
     mask = 0
     for slot in range(values.shape[0]):
-        if t_ns - stamps_ns[slot] <= timeout_ns[slot]:
-            out[slot] = values[slot]
-        else:
-            out[slot] = np.nan
         if required[slot] and not out[slot] == out[slot]:
             mask |= 1 << slot
     return mask

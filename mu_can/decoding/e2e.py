@@ -1,7 +1,9 @@
 """AUTOSAR E2E Profile 1 and 2: CRC and alive-counter checks on inputs, protection of outputs.
 
-The CRCs come from the ``autosar-e2e`` package (module ``e2e``), not from hand-written tables
-nor from ``cantools.autosar.end_to_end``. Why that one: it implements Profile 1 (all four
+The per-frame path and the encoder take the CRCs from the ``autosar-e2e`` package (module
+``e2e``), not from ``cantools.autosar.end_to_end``; the compiled replay path
+(:mod:`~mu_can.decoding.frame_runs`) reimplements the two CRC-8s, with the library as its
+oracle in the tests. Why that library: it implements Profile 1 (all four
 data ID modes) and Profile 2 per the AUTOSAR E2E protocol specification in C and is tested
 against the specification's examples; a check costs about 0.2 us. cantools' helpers cover only
 Profiles 2 and 5 (no Profile 1, which most CAN ECUs use), run on the pure-Python ``crccheck``
@@ -174,8 +176,7 @@ def crc_check(config: E2EConfig) -> CrcCheck:
     """Return a function telling whether a frame's CRC matches (whole frame protected).
 
     The library needs a writable buffer, so callers pass a preallocated bytearray. The data
-    ID goes in by position: the library parses a keyword argument in twice the time of its
-    CRC, and replay checks every configured frame of a log.
+    ID goes in by position: the library's keyword parsing costs more than its CRC.
     """
     if config.profile is E2EProfile.P01:
         p01_check, data_id = e2e.p01.e2e_p01_check, config.data_id

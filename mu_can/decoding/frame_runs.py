@@ -2,8 +2,8 @@
 
 Replay decodes every configured frame of a log: through :meth:`SignalDecoder.decode
 <mu_can.decoding.decoder.SignalDecoder.decode>` that is a dict look-up, the E2E library's
-CRC, the alive counter in Python and the compiled field store, about 1.2 us a frame, and the
-replay's loop around it as much again. :func:`decode_frames` does the same per frame in one
+CRC, the alive counter in Python and the compiled field store, each a call from Python, and
+the replay's loop around them. :func:`decode_frames` does the same per frame in one
 call for a run of frames the candump reader found column-wise: the E2E Profile 1 and 2 CRCs
 (reimplemented here; the ``e2e`` library is their oracle in the tests), the counter check of
 :class:`~mu_can.decoding.e2e.CounterMonitor`, the field store, and, before each frame, the
@@ -107,9 +107,10 @@ def _counter_accepts(reference: NDArray[np.int64], counter: int, t_ns: int, modu
 
 
 @numba.njit(cache=True, nogil=True)
-def _fresh(t_ns: int, values: NDArray[np.float64], stamps_ns: NDArray[np.int64],
-           timeout_ns: NDArray[np.int64], out: NDArray[np.float64]) -> None:
-    """The inputs of a step at ``t_ns`` into ``out``, as the decoder's ``inputs_at``."""
+def fresh_inputs(t_ns: int, values: NDArray[np.float64], stamps_ns: NDArray[np.int64],
+                 timeout_ns: NDArray[np.int64], out: NDArray[np.float64]) -> None:
+    """The latest values no older than their timeouts into ``out`` (NaN otherwise): the
+    inputs of a step at ``t_ns``."""
     for slot in range(values.shape[0]):
         out[slot] = values[slot] if t_ns - stamps_ns[slot] <= timeout_ns[slot] else np.nan
 
@@ -202,7 +203,7 @@ def decode_frames(
             clock[STOPPED] = JUMP
             return i
         while next_step < t:
-            _fresh(next_step, values, stamps, timeout_ns, queue_signals[queued])
+            fresh_inputs(next_step, values, stamps, timeout_ns, queue_signals[queued])
             queue_t_ns[queued] = next_step
             queue_integrity[queued] = counts[_CRC] + counts[_COUNTER]
             queue_counter[queued] = counts[_COUNTER]

@@ -25,6 +25,11 @@ def format_time_s(t_ns: int) -> str:
     return f"{sign}{micros // 1_000_000}.{micros % 1_000_000:06d}"
 
 
+def _row_text(t_ns: int, values: list[float], status: int) -> str:
+    """One row's text: the time, the eight wheel values (mu, std), the status, the levels."""
+    return _ROW % (format_time_s(t_ns), *values[:8], status, *values[8:])
+
+
 class EstimateTableWriter:
     """Write ``t,mu_fl,...,std_rr,status,mu_front,...,mu_in_use`` rows to a text stream,
     header first.
@@ -51,9 +56,8 @@ class EstimateTableWriter:
     ) -> None:
         """Append the row of one step; ``levels`` in the slots of
         :mod:`~mu_can.estimator.levels`, the table's order."""
-        self._stream.write(
-            _ROW % (format_time_s(t_ns), *mu.tolist(), *std.tolist(), status, *levels.tolist())
-        )
+        self._stream.write(_row_text(t_ns, [*mu.tolist(), *std.tolist(), *levels.tolist()],
+                                     status))
 
     def write_rows(self, t_ns: NDArray[np.int64], status: NDArray[np.int64],
                    rows: NDArray[np.float64]) -> None:
@@ -85,9 +89,7 @@ class EstimateTableWriter:
         start = 0
         for i in np.flatnonzero(ends == np.concatenate(([0], ends[:-1]))).tolist():
             pieces.append(str(text[start : ends[i]], "ascii"))
-            row = rows[i].tolist()
-            pieces.append(_ROW % (format_time_s(int(t_ns[i])), *row[:8], int(status[i]),
-                                  *row[8:]))
+            pieces.append(_row_text(int(t_ns[i]), rows[i].tolist(), int(status[i])))
             start = ends[i]
         pieces.append(str(text[start : ends[-1]], "ascii"))
         self._stream.write("".join(pieces))
