@@ -68,12 +68,9 @@ def interruptible() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield  # only the main thread may set handlers; a caller elsewhere keeps its own
         return
-    raised = False
 
     def on_stop(signum: int, frame: FrameType | None) -> None:
-        nonlocal raised
-        if not raised:
-            raised = True
+        if not _pending:
             _pending.append(signum)
             raise Interrupted(signum)
 

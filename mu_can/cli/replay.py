@@ -89,13 +89,13 @@ def run(args: argparse.Namespace) -> int:
                 raise_if_interrupted()
             summary = replayer.finish()
             table_stream.flush()
-            raise_if_interrupted()
         except Interrupted as stop:
             steps = 0 if replayer is None else replayer.pipeline.steps
             stop.progress = f"after {steps} steps"
             raise
         if not _report(summary, [p for p in (table_path, frames_path) if p is not None]):
             return 1
+        raise_if_interrupted()
         outputs.commit()
     return 0
 
