@@ -1,8 +1,8 @@
 """The compiled formatting of a run of the estimate table's rows into their text's bytes.
 
 Replay writes the estimate table (:mod:`mu_can.loop.estimate_table`) a run of steps at a
-time. Formatted printf-style in Python, the 60,000 rows of a 10-minute log cost about 0.2 s;
-:func:`format_rows` writes a run's rows as ASCII into a preallocated buffer in one pass.
+time. Rather than format each value printf-style in Python, :func:`format_rows` writes a
+run's rows as ASCII into a preallocated buffer in one pass.
 It lives beside the other compiled sources (:data:`mu_can.kernels.SOURCES`) so that the
 build compiles it ahead of time with the kernels.
 
@@ -53,8 +53,8 @@ _STATUS_COLUMN = 8  # the status's place among the values: after the 8 mu and st
 def _put_digits(out: NDArray[np.uint8], at: int, value: int, width: int) -> int:
     """Write the decimal digits of ``value`` >= 0 at ``out[at]``, zero-padded to ``width``;
     return the position after them."""
-    # unsigned: numba's int64 // and % round towards -inf as Python's do, and their sign
-    # fix-ups cost about 30% of a row's formatting
+    # unsigned: numba's int64 // and % round towards -inf as Python's do, and the sign
+    # fix-ups that costs are a large share of a row's formatting
     digits = np.uint64(value)
     n = 1
     probe = digits

@@ -22,9 +22,10 @@ longitudinal and pure lateral slip, Dugoff reads mu 48-51 % low at 30 % of the p
 33-37 % at 40 %, 20-25 % at half the peak, 9-14 % at 60 %, and 4-18 % high from 80 % to the
 peak. The filter learns through the near-limit error only (in P, above): with the mid-range
 one in P too, its common part couples the wheels, and on a split road the low side follows
-the high side down (measured: a wheel below the friction it uses in a third of the steps).
+the high side down.
 The mid-range error is reported instead (:func:`report_shape_bias`): the std and the levels'
-std carry it, the filter's gain does not. Sized at the estimate, it shrinks as the estimate
+std carry it (and the next step's conditioning, which reads the reported std), the filter's
+gain does not. Sized at the estimate, it shrinks as the estimate
 falls by it; :mod:`~mu_can.estimator.shape_reach` keeps the truth the measured use leaves
 open within the reported two sigma.
 """

@@ -22,8 +22,10 @@ with |a_lp| the accelerometer's reading low-passed over :data:`REACH_TIME_CONSTA
 :data:`~mu_can.estimator.excitation.REFERENCE_DECAY_PER_S`: what the use showed possible stays
 so for a few seconds after the use ends. Where the estimate already lies at or above U (the
 road is known to be near its use, or nothing was used), nothing changes. Like the shape's
-mid-range error it is reported only: the filter's gain and the excitation do not see it, the
-axles' and the road's std carry it (:mod:`~mu_can.estimator.levels`). With rig curves (no
+mid-range error it is not in P: the filter's gain and the excitation do not see it, the
+axles' and the road's std carry it (:mod:`~mu_can.estimator.levels`), and so does the std the
+next step's conditioning reads (the normalised form's reference slip stiffness at mu + std,
+the expected slip of :mod:`~mu_can.estimator.radius_slip`). With rig curves (no
 shape error) there is no misreading to reach over, and nothing is added.
 """
 
